@@ -1,0 +1,9 @@
+//! cavs shared library: the message contract, the bus over iceoryx2, scenario
+//! configuration, geometry, and the robot and camera models.
+
+pub mod bus;
+pub mod camera;
+pub mod geometry;
+pub mod msg;
+pub mod robot;
+pub mod timing;

@@ -1,0 +1,140 @@
+//! Clocks, absolute-deadline sleeping and latency statistics.
+
+/// CLOCK_MONOTONIC now, ns: the time base of every message stamp (DESIGN §4).
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: valid pointer to a timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Sleeps until the absolute CLOCK_MONOTONIC time `deadline_ns`. Absolute
+/// deadlines do not accumulate the drift of `sleep(period)` (DESIGN §8).
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+        let rc = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                core::ptr::null_mut(),
+            )
+        };
+        if rc != libc::EINTR {
+            return;
+        }
+    }
+}
+
+/// Percentiles of a sample set, by nearest rank.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Summary {
+    pub count: usize,
+    pub p50: u64,
+    pub p99: u64,
+    pub p999: u64,
+    pub max: u64,
+}
+
+impl Summary {
+    /// Sorts `samples` in place and reads the percentiles off it.
+    pub fn of(samples: &mut [u64]) -> Summary {
+        if samples.is_empty() {
+            return Summary::default();
+        }
+        samples.sort_unstable();
+        let rank = |p: f64| {
+            let i = ((p * samples.len() as f64).ceil() as usize).clamp(1, samples.len());
+            samples[i - 1]
+        };
+        Summary {
+            count: samples.len(),
+            p50: rank(0.50),
+            p99: rank(0.99),
+            p999: rank(0.999),
+            max: samples[samples.len() - 1],
+        }
+    }
+}
+
+/// What [`try_enable_realtime`] achieved; never required to run.
+#[derive(Debug, Clone, Default)]
+pub struct RealtimeReport {
+    pub memory_locked: bool,
+    pub fifo_priority: Option<i32>,
+    pub notes: Vec<String>,
+}
+
+impl core::fmt::Display for RealtimeReport {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "mlockall: {}, SCHED_FIFO: {}",
+            if self.memory_locked { "yes" } else { "no" },
+            match self.fifo_priority {
+                Some(p) => format!("priority {p}"),
+                None => "no".to_string(),
+            }
+        )?;
+        for n in &self.notes {
+            write!(f, "; {n}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Locks memory (no page faults in the loop) and asks for SCHED_FIFO at
+/// `priority` for the calling thread, when the process is permitted to.
+pub fn try_enable_realtime(priority: i32) -> RealtimeReport {
+    let mut report = RealtimeReport::default();
+    // SAFETY: plain syscalls with valid arguments.
+    unsafe {
+        if libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) == 0 {
+            report.memory_locked = true;
+        } else {
+            report
+                .notes
+                .push(format!("mlockall failed: {}", std::io::Error::last_os_error()));
+        }
+        let param = libc::sched_param {
+            sched_priority: priority,
+        };
+        if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0 {
+            report.fifo_priority = Some(priority);
+        } else {
+            report.notes.push(format!(
+                "SCHED_FIFO {priority} refused: {}",
+                std::io::Error::last_os_error()
+            ));
+        }
+    }
+    report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summary_uses_nearest_rank() {
+        let mut v: Vec<u64> = (1..=1000).rev().collect();
+        let s = Summary::of(&mut v);
+        assert_eq!((s.count, s.p50, s.p99, s.p999, s.max), (1000, 500, 990, 999, 1000));
+        assert_eq!(Summary::of(&mut []), Summary::default());
+    }
+
+    #[test]
+    fn sleep_until_reaches_the_deadline() {
+        let deadline = now_ns() + 2_000_000;
+        sleep_until_ns(deadline);
+        assert!(now_ns() >= deadline);
+    }
+}
