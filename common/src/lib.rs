@@ -3,6 +3,8 @@
 
 pub mod bus;
 pub mod camera;
+pub mod cli;
+pub mod config;
 pub mod geometry;
 pub mod msg;
 pub mod robot;

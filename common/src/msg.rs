@@ -76,6 +76,25 @@ pub mod rejection {
     pub const VELOCITY_INFEASIBLE: u32 = 6;
     pub const ACCELERATION_INFEASIBLE: u32 = 7;
     pub const STALE: u32 = 8;
+    /// The segment would end moving toward a limit too fast to brake before it.
+    pub const CANNOT_STOP: u32 = 9;
+
+    /// Human-readable name of a rejection code.
+    pub fn name(code: u32) -> &'static str {
+        match code {
+            NONE => "none",
+            NOT_FINITE => "not finite",
+            BAD_DURATION => "bad segment duration",
+            TARGET_OUT_OF_LIMITS => "target outside the joint limits",
+            TARGET_VELOCITY_OUT_OF_LIMITS => "target velocity outside the velocity limits",
+            PATH_OUT_OF_LIMITS => "segment leaves the joint limits",
+            VELOCITY_INFEASIBLE => "segment exceeds the velocity limits",
+            ACCELERATION_INFEASIBLE => "segment exceeds the acceleration limits",
+            STALE => "stale command",
+            CANNOT_STOP => "segment ends too fast to brake before a joint limit",
+            _ => "unknown",
+        }
+    }
 }
 
 /// `{ns}/robot/joint_state`, 1 kHz, joint-server -> all.

@@ -100,9 +100,10 @@ pub fn try_enable_realtime(priority: i32) -> RealtimeReport {
         if libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) == 0 {
             report.memory_locked = true;
         } else {
-            report
-                .notes
-                .push(format!("mlockall failed: {}", std::io::Error::last_os_error()));
+            report.notes.push(format!(
+                "mlockall failed: {}",
+                std::io::Error::last_os_error()
+            ));
         }
         let param = libc::sched_param {
             sched_priority: priority,
@@ -127,7 +128,10 @@ mod tests {
     fn summary_uses_nearest_rank() {
         let mut v: Vec<u64> = (1..=1000).rev().collect();
         let s = Summary::of(&mut v);
-        assert_eq!((s.count, s.p50, s.p99, s.p999, s.max), (1000, 500, 990, 999, 1000));
+        assert_eq!(
+            (s.count, s.p50, s.p99, s.p999, s.max),
+            (1000, 500, 990, 999, 1000)
+        );
         assert_eq!(Summary::of(&mut []), Summary::default());
     }
 

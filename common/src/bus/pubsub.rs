@@ -9,8 +9,8 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 
-use super::topics::{MAX_NODES, Message};
 use super::BusError;
+use super::topics::{MAX_NODES, Message};
 use crate::timing::now_ns;
 
 fn service_name(service: &str) -> Result<ServiceName, BusError> {
@@ -22,8 +22,10 @@ fn service_name(service: &str) -> Result<ServiceName, BusError> {
 fn pubsub_service<M: Message>(
     node: &Node<ipc::Service>,
     service: &str,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>, BusError>
-{
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, M, ()>,
+    BusError,
+> {
     node.service_builder(&service_name(service)?)
         .publish_subscribe::<M>()
         .history_size(M::QOS.history)

@@ -189,9 +189,10 @@ where
         timeout: Duration,
         handler: impl FnMut(&R::Request) -> R::Response,
     ) -> Result<usize, BusError> {
-        let has = self.port.has_requests().map_err(|e| {
-            BusError::service(&self.service, format!("{e:?}"))
-        })?;
+        let has = self
+            .port
+            .has_requests()
+            .map_err(|e| BusError::service(&self.service, format!("{e:?}")))?;
         if !has {
             self.request_event
                 .timed_wait(|_| {}, timeout)

@@ -2,11 +2,18 @@ use core::time::Duration;
 use std::thread;
 
 use super::*;
-use crate::msg::{CollisionRequest, CollisionResponse, JointCommand, JointState, Status, collision_verdict};
+use crate::msg::{
+    CollisionRequest, CollisionResponse, JointCommand, JointState, Status, collision_verdict,
+};
 
 /// A namespace no other test or run uses.
 fn unique_ns(tag: &str) -> String {
-    format!("t{}_{}_{}", std::process::id(), tag, crate::timing::now_ns() % 1_000_000_000)
+    format!(
+        "t{}_{}_{}",
+        std::process::id(),
+        tag,
+        crate::timing::now_ns() % 1_000_000_000
+    )
 }
 
 #[test]
@@ -22,8 +29,15 @@ fn published_messages_arrive_in_order_with_stamped_headers() {
     }
     assert!(sub.wait(Duration::from_secs(1)).expect("wait"));
     let mut got = Vec::new();
-    sub.drain(|m| got.push((m.header.seq, m.header.origin_ns, m.q_rad[0], m.header.stamp_ns)))
-        .expect("drain");
+    sub.drain(|m| {
+        got.push((
+            m.header.seq,
+            m.header.origin_ns,
+            m.q_rad[0],
+            m.header.stamp_ns,
+        ))
+    })
+    .expect("drain");
     assert_eq!(got.len(), 5);
     for (i, (seq, origin, q0, stamp)) in got.iter().enumerate() {
         assert_eq!(*seq, i as u64 + 1);
@@ -44,12 +58,19 @@ fn waiter_reports_which_input_fired_and_times_out_otherwise() {
     let waiter = Waiter::new(&ws, &[states.listener(), commands.listener()]).expect("waiter");
     let wake = waiter.wait(Duration::from_millis(20)).expect("wait");
     assert!(wake.timed_out());
-    cmd_pub.publish(&JointCommand::default(), 0).expect("publish");
+    cmd_pub
+        .publish(&JointCommand::default(), 0)
+        .expect("publish");
     let wake = waiter.wait(Duration::from_secs(1)).expect("wait");
     assert!(wake.has(1) && !wake.has(0));
     assert_eq!(commands.drain(|_| {}).expect("drain"), 1);
     // Events consumed: the next wait times out again.
-    assert!(waiter.wait(Duration::from_millis(20)).expect("wait").timed_out());
+    assert!(
+        waiter
+            .wait(Duration::from_millis(20))
+            .expect("wait")
+            .timed_out()
+    );
 }
 
 #[test]
@@ -116,13 +137,24 @@ fn status_reporter_publishes_window_percentiles() {
     assert!(sub.wait(Duration::from_secs(1)).expect("wait"));
     let s = sub.latest().expect("latest").expect("a status");
     assert_eq!(crate::msg::read_text(&s.process), "proc");
-    assert_eq!((s.cycles, s.lateness_p50_ns, s.lateness_p99_ns, s.lateness_max_ns), (100, 50_000, 99_000, 100_000));
+    assert_eq!(
+        (
+            s.cycles,
+            s.lateness_p50_ns,
+            s.lateness_p99_ns,
+            s.lateness_max_ns
+        ),
+        (100, 50_000, 99_000, 100_000)
+    );
     assert_eq!(crate::msg::read_text(&s.last_error), "boom");
 }
 
 #[test]
 fn bad_namespaces_are_rejected() {
     for ns in ["", "a/b", "with space", &"x".repeat(65)] {
-        assert!(matches!(Bus::open(ns, "p"), Err(BusError::BadNamespace(_))), "{ns:?}");
+        assert!(
+            matches!(Bus::open(ns, "p"), Err(BusError::BadNamespace(_))),
+            "{ns:?}"
+        );
     }
 }
