@@ -9,3 +9,4 @@ pub mod geometry;
 pub mod msg;
 pub mod robot;
 pub mod timing;
+pub mod trajectory;

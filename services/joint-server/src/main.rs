@@ -1,0 +1,209 @@
+//! `joint-server`: the 1 kHz real-time side (thesis 6.9.1). Every cycle, on
+//! an absolute deadline: take the newest JointCommands, step the quintic
+//! interpolator (with its safety layer and watchdog), drive the simulated
+//! CRS A465 with it, publish JointState. On SIGINT/SIGTERM it brakes the arm
+//! to rest before exiting.
+
+use clap::Parser;
+use common::bus::{Bus, install_shutdown_handler, shutdown_requested};
+use common::cli::{CommonArgs, fatal, init_logging};
+use common::config::Scenario;
+use common::msg::{JointCommand, JointState, joint_status, process_state};
+use common::timing::{now_ns, sleep_until_ns, try_enable_realtime};
+use joint_server::{Interpolator, Limits, State};
+use sim::plant::{DriveParams, PidGains, Plant};
+
+/// Longest time the shutdown brake may take before the process exits anyway, s.
+const SHUTDOWN_BRAKE_TIMEOUT_S: f64 = 10.0;
+
+/// The 1 kHz joint server with a simulated CRS A465.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Do not ask for SCHED_FIFO and locked memory even if permitted.
+    #[arg(long)]
+    no_realtime: bool,
+}
+
+fn limits(s: &Scenario) -> Limits {
+    Limits {
+        q_min_rad: s.robot.q_min_rad,
+        q_max_rad: s.robot.q_max_rad,
+        qd_max_rad_s: s.robot.scaled_qd_max_rad_s(),
+        qdd_max_rad_s2: s.robot.qdd_max_rad_s2,
+        min_duration_s: s.joint_server.min_segment_s,
+        max_duration_s: s.joint_server.max_segment_s,
+        max_command_age_s: s.joint_server.command_max_age_s,
+        watchdog_segments: s.joint_server.watchdog_segments,
+    }
+}
+
+fn plant(s: &Scenario) -> Plant {
+    let d = &s.truth.drives;
+    let g = &s.joint_server;
+    let params = std::array::from_fn(|j| DriveParams {
+        inertia_kgm2: d.inertia_kgm2[j],
+        viscous_nms_per_rad: d.viscous_nms_per_rad[j],
+        coulomb_nm: d.coulomb_nm[j],
+        torque_limit_nm: d.torque_limit_nm[j],
+    });
+    let gains = std::array::from_fn(|j| PidGains {
+        kp: g.kp[j],
+        ki: g.ki[j],
+        kd: g.kd[j],
+    });
+    Plant::new(s.robot.q_start_rad, params, gains)
+}
+
+fn main() {
+    init_logging();
+    let args = Args::parse();
+    let scenario = Scenario::load_or_exit(&args.common.scenario);
+    let mut interpolator = Interpolator::new(scenario.robot.q_start_rad, limits(&scenario))
+        .unwrap_or_else(|e| fatal("joint-server", e));
+    let mut plant = plant(&scenario);
+    if let Err(e) = install_shutdown_handler() {
+        fatal("joint-server", e);
+    }
+    let bus =
+        Bus::open(&args.common.ns, "joint-server").unwrap_or_else(|e| fatal("joint-server", e));
+    let states = bus
+        .publisher::<JointState>()
+        .unwrap_or_else(|e| fatal("joint-server", e));
+    let commands = bus
+        .subscriber::<JointCommand>()
+        .unwrap_or_else(|e| fatal("joint-server", e));
+    let period_ns = (1e9 / scenario.joint_server.rate_hz).round() as u64;
+    let mut status = bus
+        .status_reporter(period_ns)
+        .unwrap_or_else(|e| fatal("joint-server", e));
+
+    let priority = scenario.joint_server.realtime_priority;
+    let realtime = if args.no_realtime || priority == 0 {
+        tracing::info!("real-time setup not requested");
+        false
+    } else {
+        let report = try_enable_realtime(priority);
+        tracing::info!("real-time setup: {report}");
+        report.fifo_priority.is_some()
+    };
+    tracing::info!(
+        rate_hz = scenario.joint_server.rate_hz,
+        service = states.service(),
+        "joint server running at q = {:?}",
+        scenario.robot.q_start_rad
+    );
+    status.set_state(process_state::RUNNING);
+    let _ = status.publish_now();
+
+    let mut deadline = now_ns() + period_ns;
+    let mut last_deadline = deadline - period_ns;
+    let mut overruns: u64 = 0;
+    let mut stopping_since: Option<u64> = None;
+    let mut last_command_seq = 0;
+    loop {
+        sleep_until_ns(deadline);
+        let woke = now_ns();
+        let lateness = woke.saturating_sub(deadline);
+        let mut flags = if realtime { joint_status::REALTIME } else { 0 };
+        if lateness >= period_ns {
+            // Do not try to catch up with a burst of cycles: skip the missed
+            // deadlines and integrate the plant over the real elapsed time.
+            let missed = lateness / period_ns;
+            overruns += missed;
+            deadline += missed * period_ns;
+            flags |= joint_status::OVERRUN;
+            status.record_overrun();
+        }
+        let now = deadline;
+
+        let mut rejected_now = false;
+        let drained = commands.drain(|c| {
+            if stopping_since.is_some() {
+                return;
+            }
+            match interpolator.accept(
+                now,
+                c.header.stamp_ns,
+                &c.q_target_rad,
+                &c.qd_target_rad_s,
+                c.duration_s,
+            ) {
+                Ok(()) => last_command_seq = c.header.seq,
+                Err(r) => {
+                    rejected_now = true;
+                    tracing::warn!(seq = c.header.seq, "command {r}");
+                }
+            }
+        });
+        if let Err(e) = drained {
+            status.record_error(&e.to_string());
+        }
+        if shutdown_requested() && stopping_since.is_none() {
+            tracing::info!("shutdown requested: braking the arm to rest");
+            stopping_since = Some(now);
+            status.set_state(process_state::STOPPING);
+        }
+        if stopping_since.is_some() {
+            interpolator.request_stop(now);
+        }
+
+        let reference = interpolator.step(now);
+        let dt_s = (now - last_deadline) as f64 * 1e-9;
+        last_deadline = now;
+        plant.step(&reference.q, &reference.qd, &reference.qdd, dt_s);
+        let (q, qd) = plant.measured();
+
+        let state = interpolator.state();
+        if rejected_now {
+            flags |= joint_status::COMMAND_REJECTED;
+        }
+        if interpolator.watchdog_fired() {
+            flags |= joint_status::WATCHDOG;
+        }
+        match state {
+            State::Braking => flags |= joint_status::BRAKING,
+            State::Holding => flags |= joint_status::AT_REST,
+            _ => {}
+        }
+        let published = states.publish_with(0, |m| {
+            m.q_rad = q;
+            m.qd_rad_s = qd;
+            m.q_ref_rad = reference.q;
+            m.qd_ref_rad_s = reference.qd;
+            m.qdd_ref_rad_s2 = reference.qdd;
+            m.torque_nm = plant.torque();
+            m.status_flags = flags;
+            m.last_rejection = interpolator.last_rejection().map(|r| r.code()).unwrap_or(0);
+            m.last_command_seq = last_command_seq;
+            m.commands_accepted = interpolator.accepted_count();
+            m.commands_rejected = interpolator.rejected_count();
+            m.loop_lateness_ns = lateness;
+            m.overruns = overruns;
+        });
+        if let Err(e) = published {
+            status.record_error(&e.to_string());
+        }
+        status.record_cycle(lateness, now_ns() - woke);
+        let _ = status.tick();
+
+        if let Some(since) = stopping_since {
+            let at_rest = state == State::Holding && qd.iter().all(|v| v.abs() < 1e-4);
+            let waited_s = (now - since) as f64 * 1e-9;
+            if at_rest || waited_s > SHUTDOWN_BRAKE_TIMEOUT_S {
+                if !at_rest {
+                    tracing::error!(
+                        "the arm did not come to rest within {SHUTDOWN_BRAKE_TIMEOUT_S} s of the stop request"
+                    );
+                }
+                tracing::info!(cycles = status.cycles(), overruns, "stopped at q = {q:?}");
+                status.set_state(process_state::FINISHED);
+                let _ = status.publish_now();
+                return;
+            }
+        }
+        deadline += period_ns;
+    }
+}

@@ -1,0 +1,197 @@
+//! `launcher`: what `./run.sh` runs. Starts the process set of a pipeline
+//! file for a scenario on a fresh namespace, logs each process to
+//! `runs/<stamp>/<process>.log`, and stops everything when the run ends.
+
+mod pipeline;
+mod supervise;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use clap::Parser;
+use common::bus::{Bus, install_shutdown_handler};
+use common::cli::{fatal, init_logging};
+use common::config::Scenario;
+
+use pipeline::{Pipeline, RunContext, parse_replacement};
+use supervise::Outcome;
+
+/// Runs a cavs process set: by default the joint server and the jog demo
+/// motion of the scenario. Exit code: 0 when the run completed, 1 when a
+/// process failed or the run timed out, 2 for a configuration error, 130 on
+/// Ctrl-C.
+#[derive(Debug, Parser)]
+#[command(name = "run.sh", version, about, long_about = None)]
+struct Args {
+    /// Scenario file.
+    #[arg(long, default_value = "config/conrod.toml")]
+    scenario: PathBuf,
+    /// Pipeline file: the processes to start, in order.
+    #[arg(long, default_value = "config/pipeline.toml")]
+    pipeline: PathBuf,
+    /// Namespace of the run's topics (default: a fresh one per run).
+    #[arg(long)]
+    ns: Option<String>,
+    /// Directory that receives the run directory.
+    #[arg(long, default_value = "runs")]
+    runs_dir: PathBuf,
+    /// Run BINARY in place of the pipeline's process NAME (a workspace binary
+    /// name such as `ibvs`, or a path to your own executable). Repeatable.
+    #[arg(long = "replace", value_name = "NAME=BINARY", value_parser = parse_replacement)]
+    replace: Vec<(String, String)>,
+    /// Do not start the pipeline's process NAME (e.g. to run it yourself,
+    /// with the printed namespace). Repeatable.
+    #[arg(long = "without", value_name = "NAME")]
+    without: Vec<String>,
+    /// Stop the run (as failed) after this many seconds instead of the
+    /// pipeline's `run.timeout_s`.
+    #[arg(long)]
+    timeout_s: Option<f64>,
+    /// Print the resolved process list and exit.
+    #[arg(long)]
+    dry_run: bool,
+}
+
+fn main() {
+    init_logging();
+    let args = Args::parse();
+    // Validate before starting anything: a bad file is exit code 2.
+    Scenario::load_or_exit(&args.scenario);
+    let mut pipeline = Pipeline::load(&args.pipeline).unwrap_or_else(|e| e.exit());
+    if let Err(e) = pipeline.customise(&args.replace, &args.without) {
+        eprintln!("run.sh: {e}");
+        std::process::exit(2);
+    }
+    if let Some(t) = args.timeout_s {
+        if !(t.is_finite() && t > 0.0) {
+            eprintln!("run.sh: --timeout-s {t}: expected a number of seconds > 0");
+            std::process::exit(2);
+        }
+        pipeline.run.timeout_s = t;
+    }
+    let bin_dir = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| fatal("launcher", "cannot locate its own directory"));
+
+    let stamp = chrono::Utc::now().format("%Y%m%d-%H%M%S").to_string();
+    let ns = args
+        .ns
+        .clone()
+        .unwrap_or_else(|| format!("cavs-{stamp}-{}", std::process::id()));
+    let run_dir = make_run_dir(&args.runs_dir, &stamp);
+    let scenario_copy = run_dir.join("scenario.toml");
+    copy_or_die(&args.scenario, &scenario_copy);
+    copy_or_die(&args.pipeline, &run_dir.join("pipeline.toml"));
+    let ctx = RunContext {
+        ns: &ns,
+        scenario: &scenario_copy,
+        run_dir: &run_dir,
+    };
+
+    if args.dry_run {
+        for p in &pipeline.processes {
+            println!(
+                "{} ({:?}): {} {}",
+                p.name,
+                p.role,
+                p.executable(&bin_dir).display(),
+                p.expanded_args(&ctx).join(" ")
+            );
+        }
+        return;
+    }
+    if let Err(e) = install_shutdown_handler() {
+        fatal("launcher", e);
+    }
+    let bus = Bus::open(&ns, "launcher").unwrap_or_else(|e| fatal("launcher", e));
+    println!("run directory: {}", run_dir.display());
+    println!("namespace:     {ns}");
+
+    let (outcome, mut running) =
+        supervise::run(&pipeline.processes, &ctx, &bin_dir, &pipeline.run, &bus);
+    supervise::stop_all(
+        &mut running,
+        Duration::from_secs_f64(pipeline.run.stop_grace_s),
+    );
+
+    println!("processes:");
+    for r in &running {
+        let exit = r
+            .exit
+            .map(|e| e.to_string())
+            .unwrap_or_else(|| "unknown".into());
+        let how = if r.stopped_by_us {
+            " (stopped at the end of the run)"
+        } else {
+            ""
+        };
+        println!(
+            "  {:<14} {exit}{how}, {:.1} s, log {}",
+            r.spec.name,
+            r.started.elapsed().as_secs_f64(),
+            r.log.display()
+        );
+    }
+    let code = match &outcome {
+        Outcome::Completed => {
+            println!("run completed");
+            0
+        }
+        Outcome::Failed { name, code } => {
+            eprintln!(
+                "run failed: process `{name}` exited ({})",
+                code.map(|c| format!("code {c}"))
+                    .unwrap_or_else(|| "no exit code".into())
+            );
+            if let Some(r) = running.iter().find(|r| &r.spec.name == name) {
+                for line in supervise::tail(&r.log, 8) {
+                    eprintln!("  | {line}");
+                }
+            }
+            if *code == Some(2) { 2 } else { 1 }
+        }
+        Outcome::Interrupted => {
+            eprintln!("run interrupted");
+            130
+        }
+        Outcome::TimedOut => {
+            eprintln!("run timed out after {} s", pipeline.run.timeout_s);
+            1
+        }
+    };
+    std::process::exit(code);
+}
+
+fn make_run_dir(base: &Path, stamp: &str) -> PathBuf {
+    for i in 0..100 {
+        let dir = if i == 0 {
+            base.join(stamp)
+        } else {
+            base.join(format!("{stamp}-{i}"))
+        };
+        if dir.exists() {
+            continue;
+        }
+        match std::fs::create_dir_all(&dir) {
+            Ok(()) => return dir,
+            Err(e) => fatal(
+                "launcher",
+                format!("cannot create run directory {}: {e}", dir.display()),
+            ),
+        }
+    }
+    fatal(
+        "launcher",
+        format!("no free run directory name under {}", base.display()),
+    )
+}
+
+fn copy_or_die(from: &Path, to: &Path) {
+    if let Err(e) = std::fs::copy(from, to) {
+        fatal(
+            "launcher",
+            format!("cannot copy {} to {}: {e}", from.display(), to.display()),
+        );
+    }
+}

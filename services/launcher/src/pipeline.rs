@@ -1,0 +1,244 @@
+//! The pipeline file: which processes a run starts, in which order, with
+//! which arguments, and how a user swaps one for another binary.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use common::config::{ConfigError, load_toml};
+use serde::Deserialize;
+
+/// `config/pipeline.toml`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pipeline {
+    pub run: RunSettings,
+    #[serde(rename = "process")]
+    pub processes: Vec<ProcessSpec>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSettings {
+    /// The run is stopped (and fails) after this long, s.
+    pub timeout_s: f64,
+    /// Longest wait for a process's first status heartbeat, s.
+    pub ready_timeout_s: f64,
+    /// Grace period between SIGTERM and SIGKILL when stopping, s.
+    pub stop_grace_s: f64,
+}
+
+/// How a process takes part in a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    /// Runs until the run ends; exiting early fails the run.
+    Service,
+    /// The run ends when every driver has exited with code 0.
+    Driver,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProcessSpec {
+    /// Process name: log file `<name>.log`, status topic `{ns}/status/<name>`.
+    pub name: String,
+    /// Workspace binary name (looked up next to the launcher) or a path.
+    pub binary: String,
+    /// Arguments; `{ns}`, `{scenario}`, `{run_dir}` and `{name}` are substituted.
+    #[serde(default)]
+    pub args: Vec<String>,
+    pub role: Role,
+    /// Wait for the first heartbeat on `{ns}/status/<name>` before starting
+    /// the next process.
+    #[serde(default)]
+    pub wait_ready: bool,
+    /// Stop order: higher stops later (the joint server stops last so the
+    /// arm is braked by its own safety layer).
+    #[serde(default)]
+    pub stop_last: bool,
+}
+
+/// What the substitutions of [`ProcessSpec::args`] refer to.
+pub struct RunContext<'a> {
+    pub ns: &'a str,
+    pub scenario: &'a Path,
+    pub run_dir: &'a Path,
+}
+
+impl Pipeline {
+    pub fn load(file: &Path) -> Result<Pipeline, ConfigError> {
+        let pipeline: Pipeline = load_toml(file)?;
+        pipeline.validate(file)?;
+        Ok(pipeline)
+    }
+
+    fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+        let positive = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::new(
+                    file,
+                    key,
+                    format!("{v} is out of range, expected a number > 0"),
+                ))
+            }
+        };
+        positive("run.timeout_s", self.run.timeout_s)?;
+        positive("run.ready_timeout_s", self.run.ready_timeout_s)?;
+        positive("run.stop_grace_s", self.run.stop_grace_s)?;
+        if self.processes.is_empty() {
+            return Err(ConfigError::new(
+                file,
+                "process",
+                "no processes, expected at least one [[process]]",
+            ));
+        }
+        let mut seen = BTreeMap::new();
+        for (i, p) in self.processes.iter().enumerate() {
+            let ok = !p.name.is_empty()
+                && p.name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+            if !ok {
+                return Err(ConfigError::new(
+                    file,
+                    &format!("process[{i}].name"),
+                    format!("`{}` is invalid, expected [A-Za-z0-9_-]+", p.name),
+                ));
+            }
+            if seen.insert(p.name.clone(), i).is_some() {
+                return Err(ConfigError::new(
+                    file,
+                    &format!("process[{i}].name"),
+                    format!("`{}` appears twice, expected unique names", p.name),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Applies `--replace NAME=BINARY` and `--without NAME`, refusing names the
+    /// pipeline does not have (a typo must not silently run the default).
+    pub fn customise(
+        &mut self,
+        replace: &[(String, String)],
+        without: &[String],
+    ) -> Result<(), String> {
+        let names = self_names(&self.processes);
+        for (name, binary) in replace {
+            let p = self
+                .processes
+                .iter_mut()
+                .find(|p| &p.name == name)
+                .ok_or_else(|| format!("--replace {name}=...: no process `{name}` in the pipeline, expected one of {names}"))?;
+            p.binary = binary.clone();
+        }
+        for name in without {
+            let before = self.processes.len();
+            self.processes.retain(|p| &p.name != name);
+            if self.processes.len() == before {
+                return Err(format!(
+                    "--without {name}: no process `{name}` in the pipeline"
+                ));
+            }
+        }
+        if !self.processes.iter().any(|p| p.role == Role::Driver) {
+            return Err(
+                "the pipeline has no driver process left: nothing would end the run".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+fn self_names(processes: &[ProcessSpec]) -> String {
+    processes
+        .iter()
+        .map(|p| p.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl ProcessSpec {
+    /// Arguments with the placeholders filled in.
+    pub fn expanded_args(&self, ctx: &RunContext) -> Vec<String> {
+        self.args
+            .iter()
+            .map(|a| {
+                a.replace("{ns}", ctx.ns)
+                    .replace("{scenario}", &ctx.scenario.display().to_string())
+                    .replace("{run_dir}", &ctx.run_dir.display().to_string())
+                    .replace("{name}", &self.name)
+            })
+            .collect()
+    }
+
+    /// The executable: a path if `binary` contains `/`, else the workspace
+    /// binary of that name beside `bin_dir`.
+    pub fn executable(&self, bin_dir: &Path) -> PathBuf {
+        if self.binary.contains('/') {
+            PathBuf::from(&self.binary)
+        } else {
+            bin_dir.join(&self.binary)
+        }
+    }
+}
+
+/// Parses `NAME=BINARY`.
+pub fn parse_replacement(s: &str) -> Result<(String, String), String> {
+    match s.split_once('=') {
+        Some((name, bin)) if !name.is_empty() && !bin.is_empty() => {
+            Ok((name.to_string(), bin.to_string()))
+        }
+        _ => Err(format!("`{s}` is not NAME=BINARY")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pipeline() -> Pipeline {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/pipeline.toml");
+        Pipeline::load(&path).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn shipped_pipeline_has_a_joint_server_and_a_driver() {
+        let p = pipeline();
+        assert!(
+            p.processes
+                .iter()
+                .any(|p| p.name == "joint-server" && p.stop_last)
+        );
+        assert!(p.processes.iter().any(|p| p.role == Role::Driver));
+    }
+
+    #[test]
+    fn placeholders_are_substituted() {
+        let p = pipeline();
+        let ctx = RunContext {
+            ns: "n1",
+            scenario: Path::new("s.toml"),
+            run_dir: Path::new("runs/x"),
+        };
+        let args = p.processes[0].expanded_args(&ctx);
+        assert!(args.iter().any(|a| a == "n1"), "{args:?}");
+        assert!(args.iter().all(|a| !a.contains('{')), "{args:?}");
+    }
+
+    #[test]
+    fn replacing_an_unknown_process_is_an_error() {
+        let mut p = pipeline();
+        assert!(p.customise(&[("nope".into(), "x".into())], &[]).is_err());
+        p.customise(&[("jog".into(), "/bin/true".into())], &[])
+            .expect("jog exists");
+        let jog = p.processes.iter().find(|p| p.name == "jog").expect("jog");
+        assert_eq!(
+            jog.executable(Path::new("/bin")),
+            PathBuf::from("/bin/true")
+        );
+        assert!(parse_replacement("a=b").is_ok() && parse_replacement("ab").is_err());
+    }
+}

@@ -1,0 +1,239 @@
+//! Starting, watching and stopping the processes of one run.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use common::bus::{Bus, shutdown_requested};
+use common::msg::Status;
+
+use crate::pipeline::{ProcessSpec, Role, RunContext, RunSettings};
+
+/// How often the supervisor looks at its children (not a spin: it sleeps).
+const SUPERVISE_PERIOD: Duration = Duration::from_millis(50);
+
+pub struct Running {
+    pub spec: ProcessSpec,
+    pub child: Child,
+    pub log: PathBuf,
+    pub started: Instant,
+    pub exit: Option<ExitStatus>,
+    pub stopped_by_us: bool,
+}
+
+/// Why a run ended.
+#[derive(Debug, PartialEq)]
+pub enum Outcome {
+    /// Every driver exited with code 0.
+    Completed,
+    /// A process exited when it should not have, or with an error.
+    Failed {
+        name: String,
+        code: Option<i32>,
+    },
+    Interrupted,
+    TimedOut,
+}
+
+fn spawn(spec: &ProcessSpec, ctx: &RunContext, bin_dir: &Path) -> Result<Running, String> {
+    let exe = spec.executable(bin_dir);
+    if !exe.is_file() {
+        return Err(format!(
+            "process `{}`: binary {} not found (is it built? ./run.sh builds the workspace)",
+            spec.name,
+            exe.display()
+        ));
+    }
+    let log = ctx.run_dir.join(format!("{}.log", spec.name));
+    let out = File::create(&log).map_err(|e| format!("cannot create {}: {e}", log.display()))?;
+    let err = out
+        .try_clone()
+        .map_err(|e| format!("cannot share {}: {e}", log.display()))?;
+    let mut cmd = Command::new(&exe);
+    cmd.args(spec.expanded_args(ctx))
+        .env("CAVS_NS", ctx.ns)
+        .env("CAVS_RUN_DIR", ctx.run_dir)
+        .env("CAVS_SCENARIO", ctx.scenario)
+        .stdin(Stdio::null())
+        .stdout(out)
+        .stderr(err);
+    // Own process group: the terminal's Ctrl-C reaches only the launcher,
+    // which then stops the processes in a safe order.
+    std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+    let child = cmd.spawn().map_err(|e| {
+        format!(
+            "process `{}`: cannot start {}: {e}",
+            spec.name,
+            exe.display()
+        )
+    })?;
+    tracing::info!(process = %spec.name, pid = child.id(), binary = %exe.display(), "started");
+    Ok(Running {
+        spec: spec.clone(),
+        child,
+        log,
+        started: Instant::now(),
+        exit: None,
+        stopped_by_us: false,
+    })
+}
+
+/// Waits for the first heartbeat of `running` on `{ns}/status/<name>`.
+fn wait_ready(bus: &Bus, running: &mut Running, timeout: Duration) -> Result<(), Outcome> {
+    let fail = |code| Outcome::Failed {
+        name: running.spec.name.clone(),
+        code,
+    };
+    let status = bus
+        .subscriber_instance::<Status>(&running.spec.name)
+        .map_err(|e| {
+            tracing::error!("{e}");
+            fail(None)
+        })?;
+    let start = Instant::now();
+    loop {
+        if status.wait(SUPERVISE_PERIOD).unwrap_or(false) {
+            tracing::info!(process = %running.spec.name, "ready");
+            return Ok(());
+        }
+        if let Ok(Some(exit)) = running.child.try_wait() {
+            running.exit = Some(exit);
+            tracing::error!(process = %running.spec.name, "exited before it was ready: {exit}");
+            return Err(fail(exit.code()));
+        }
+        if shutdown_requested() {
+            return Err(Outcome::Interrupted);
+        }
+        if start.elapsed() > timeout {
+            tracing::error!(process = %running.spec.name, "no status heartbeat within {timeout:?}");
+            return Err(fail(None));
+        }
+    }
+}
+
+/// Starts `specs` in order, then supervises until the run ends. The returned
+/// processes may still be running: pass them to [`stop_all`].
+pub fn run(
+    specs: &[ProcessSpec],
+    ctx: &RunContext,
+    bin_dir: &Path,
+    settings: &RunSettings,
+    bus: &Bus,
+) -> (Outcome, Vec<Running>) {
+    let mut running: Vec<Running> = Vec::new();
+    let ready_timeout = Duration::from_secs_f64(settings.ready_timeout_s);
+    for spec in specs {
+        match spawn(spec, ctx, bin_dir) {
+            Ok(r) => running.push(r),
+            Err(e) => {
+                eprintln!("launcher: {e}");
+                return (
+                    Outcome::Failed {
+                        name: spec.name.clone(),
+                        code: None,
+                    },
+                    running,
+                );
+            }
+        }
+        if spec.wait_ready {
+            let last = running.len() - 1;
+            if let Err(outcome) = wait_ready(bus, &mut running[last], ready_timeout) {
+                return (outcome, running);
+            }
+        }
+    }
+    let deadline = Instant::now() + Duration::from_secs_f64(settings.timeout_s);
+    loop {
+        for r in running.iter_mut().filter(|r| r.exit.is_none()) {
+            if let Ok(Some(exit)) = r.child.try_wait() {
+                r.exit = Some(exit);
+                tracing::info!(process = %r.spec.name, "exited: {exit}");
+                if r.spec.role == Role::Service || !exit.success() {
+                    return (
+                        Outcome::Failed {
+                            name: r.spec.name.clone(),
+                            code: exit.code(),
+                        },
+                        running,
+                    );
+                }
+            }
+        }
+        let drivers_done = running
+            .iter()
+            .filter(|r| r.spec.role == Role::Driver)
+            .all(|r| r.exit.is_some_and(|e| e.success()));
+        if drivers_done {
+            return (Outcome::Completed, running);
+        }
+        if shutdown_requested() {
+            return (Outcome::Interrupted, running);
+        }
+        if Instant::now() > deadline {
+            return (Outcome::TimedOut, running);
+        }
+        std::thread::sleep(SUPERVISE_PERIOD);
+    }
+}
+
+fn signal(r: &Running, sig: i32) {
+    // SAFETY: plain kill(2) on our own child's pid.
+    unsafe {
+        libc::kill(r.child.id() as i32, sig);
+    }
+}
+
+/// Stops what still runs: SIGTERM, then SIGKILL after the grace period;
+/// processes marked `stop_last` (the joint server) go after the others.
+pub fn stop_all(running: &mut [Running], grace: Duration) {
+    for last in [false, true] {
+        let group: Vec<usize> = (0..running.len())
+            .rev()
+            .filter(|&i| running[i].spec.stop_last == last && running[i].exit.is_none())
+            .collect();
+        for &i in &group {
+            tracing::info!(process = %running[i].spec.name, "stopping");
+            running[i].stopped_by_us = true;
+            signal(&running[i], libc::SIGTERM);
+        }
+        let start = Instant::now();
+        loop {
+            let mut alive = false;
+            for &i in &group {
+                let r = &mut running[i];
+                if r.exit.is_none() {
+                    match r.child.try_wait() {
+                        Ok(Some(exit)) => r.exit = Some(exit),
+                        _ => alive = true,
+                    }
+                }
+            }
+            if !alive {
+                break;
+            }
+            if start.elapsed() > grace {
+                for &i in &group {
+                    if running[i].exit.is_none() {
+                        tracing::warn!(process = %running[i].spec.name, "did not stop within {grace:?}: killing");
+                        signal(&running[i], libc::SIGKILL);
+                        running[i].exit = running[i].child.wait().ok();
+                    }
+                }
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+/// The last `n` lines of a log, for the failure report.
+pub fn tail(path: &Path, n: usize) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(n)..]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+}

@@ -1,0 +1,72 @@
+//! Bad configuration gets one clear line naming file and key, and exit code 2,
+//! from every binary that reads a scenario.
+
+use std::time::Duration;
+
+use cavs_tests::{run_to_end, scenario_variant, scratch, unique_ns};
+
+const TIMEOUT: Duration = Duration::from_secs(20);
+
+fn assert_config_error(binary: &str, scenario: &std::path::Path, key: &str) {
+    let ns = unique_ns("bad");
+    let path = scenario.to_str().expect("utf8");
+    let (status, _out, err) = run_to_end(binary, &["--ns", &ns, "--scenario", path], TIMEOUT);
+    assert_eq!(status.code(), Some(2), "{binary}: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{binary}: expected one line, got:\n{err}");
+    assert!(
+        lines[0].contains(path),
+        "{binary}: file not named: {}",
+        lines[0]
+    );
+    assert!(
+        lines[0].contains(key),
+        "{binary}: key `{key}` not named: {}",
+        lines[0]
+    );
+}
+
+#[test]
+fn unknown_key_exits_2_naming_file_and_key() {
+    let dir = scratch("bad-key");
+    let bad = scenario_variant(
+        "conrod.toml",
+        &[(
+            "velocity_scale = 0.05",
+            "velocity_scale = 0.05\nmax_speed = 3",
+        )],
+        &dir,
+        "unknown_key.toml",
+    );
+    for binary in ["joint-server", "jog", "launcher"] {
+        assert_config_error(binary, &bad, "max_speed");
+    }
+}
+
+#[test]
+fn joint_limit_list_of_wrong_length_exits_2_naming_file_and_key() {
+    let dir = scratch("bad-len");
+    let bad = scenario_variant(
+        "conrod.toml",
+        &[(
+            "q_max_rad = [2.9845, 3.1416, 0.4189, 3.1416, 1.8151, 3.1416]",
+            "q_max_rad = [2.9845, 3.1416, 0.4189, 3.1416, 1.8151]",
+        )],
+        &dir,
+        "short_limits.toml",
+    );
+    for binary in ["joint-server", "jog", "launcher"] {
+        assert_config_error(binary, &bad, "robot.q_max_rad");
+    }
+}
+
+#[test]
+fn missing_scenario_file_exits_2() {
+    let (status, _out, err) = run_to_end(
+        "joint-server",
+        &["--scenario", "/nonexistent/s.toml"],
+        TIMEOUT,
+    );
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(err.contains("/nonexistent/s.toml"), "{err}");
+}
