@@ -6,6 +6,7 @@ pub mod camera;
 pub mod cli;
 pub mod config;
 pub mod geometry;
+pub mod image_io;
 pub mod msg;
 pub mod robot;
 pub mod timing;

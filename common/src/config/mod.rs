@@ -1,14 +1,20 @@
 //! Scenario configuration: strict TOML, validated, with errors that name the
 //! file, the key and what was expected (DESIGN §5, §9).
 
+mod observer;
+mod render;
 mod schema;
+mod tracker;
 mod validate;
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
 
+pub use observer::ObserverConfig;
+pub use render::RenderConfig;
 pub use schema::*;
+pub use tracker::TrackerConfig;
 
 use crate::geometry::pose_from_spec;
 

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::{ObserverConfig, RenderConfig, TrackerConfig};
 use crate::camera::CameraIntrinsics;
 use crate::msg::Joints;
 
@@ -98,6 +99,8 @@ pub struct Truth {
     pub object_points_m: Vec<[f64; 3]>,
     pub camera: CameraIntrinsics,
     pub drives: Drives,
+    #[serde(default)]
+    pub render: RenderConfig,
 }
 
 /// The simulated joint drives: joint-side inertia and friction per joint.
@@ -125,6 +128,10 @@ pub struct Model {
     /// Manual intrinsics (Table 6.1).
     pub camera: CameraIntrinsics,
     pub dls: DlsConfig,
+    #[serde(default)]
+    pub tracker: TrackerConfig,
+    #[serde(default)]
+    pub observer: ObserverConfig,
 }
 
 /// Damped least-squares inverse, thesis Appendix C (C.3).

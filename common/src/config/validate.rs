@@ -7,17 +7,23 @@ use super::{ConfigError, PoseSpec, Scenario};
 use crate::camera::CameraIntrinsics;
 use crate::msg::{IMAGE_HEIGHT_PX, IMAGE_WIDTH_PX, Joints, MAX_FEATURES};
 
-struct Checker<'a> {
+/// Range checks that name the key and the allowed range; shared by the
+/// per-service config sections.
+pub(crate) struct Checker<'a> {
     file: &'a Path,
 }
 
-impl Checker<'_> {
-    fn fail(&self, key: &str, message: String) -> Result<(), ConfigError> {
+impl<'a> Checker<'a> {
+    pub(crate) fn new(file: &'a Path) -> Self {
+        Checker { file }
+    }
+
+    pub(crate) fn fail(&self, key: &str, message: String) -> Result<(), ConfigError> {
         Err(ConfigError::new(self.file, key, message))
     }
 
     /// `lo < value <= hi` (open below) or `lo <= value <= hi`.
-    fn range(
+    pub(crate) fn range(
         &self,
         key: &str,
         value: f64,
@@ -37,7 +43,7 @@ impl Checker<'_> {
         )
     }
 
-    fn each(
+    pub(crate) fn each(
         &self,
         key: &str,
         values: &Joints,
@@ -51,7 +57,7 @@ impl Checker<'_> {
         Ok(())
     }
 
-    fn pose(&self, key: &str, pose: &PoseSpec) -> Result<(), ConfigError> {
+    pub(crate) fn pose(&self, key: &str, pose: &PoseSpec) -> Result<(), ConfigError> {
         for (i, v) in pose.xyz_m.iter().enumerate() {
             self.range(&format!("{key}.xyz_m[{i}]"), *v, -10.0, 10.0, false)?;
         }
@@ -61,7 +67,7 @@ impl Checker<'_> {
         }
     }
 
-    fn camera(&self, key: &str, c: &CameraIntrinsics) -> Result<(), ConfigError> {
+    pub(crate) fn camera(&self, key: &str, c: &CameraIntrinsics) -> Result<(), ConfigError> {
         self.range(&format!("{key}.focal_m"), c.focal_m, 0.0, 1.0, true)?;
         self.range(&format!("{key}.ku_px_per_m"), c.ku_px_per_m, 0.0, 1e9, true)?;
         self.range(&format!("{key}.kv_px_per_m"), c.kv_px_per_m, 0.0, 1e9, true)?;
@@ -107,7 +113,7 @@ impl Checker<'_> {
         )
     }
 
-    fn points(&self, key: &str, points: &[[f64; 3]]) -> Result<(), ConfigError> {
+    pub(crate) fn points(&self, key: &str, points: &[[f64; 3]]) -> Result<(), ConfigError> {
         if points.len() < 4 || points.len() > MAX_FEATURES {
             return self.fail(
                 key,
@@ -122,7 +128,7 @@ impl Checker<'_> {
         Ok(())
     }
 
-    fn within_limits(
+    pub(crate) fn within_limits(
         &self,
         key: &str,
         q: &Joints,
@@ -144,7 +150,7 @@ impl Checker<'_> {
 impl Scenario {
     /// Checks ranges and consistency; the first failure names its key.
     pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
-        let c = Checker { file };
+        let c = Checker::new(file);
         let r = &self.robot;
         if self.scenario.name.trim().is_empty() {
             c.fail("scenario.name", "empty, expected a name".into())?;
@@ -261,6 +267,8 @@ impl Scenario {
             true,
         )?;
 
+        t.render.validate(file, "truth.render")?;
+
         let m = &self.model;
         c.pose("model.e_t_c", &m.e_t_c)?;
         c.pose("model.object_pose", &m.object_pose)?;
@@ -268,6 +276,8 @@ impl Scenario {
         c.camera("model.camera", &m.camera)?;
         c.range("model.dls.kappa_max", m.dls.kappa_max, 0.0, 10.0, false)?;
         c.range("model.dls.eps", m.dls.eps, 0.0, 10.0, true)?;
+        m.tracker.validate(file, "model.tracker")?;
+        m.observer.validate(file, "model.observer")?;
 
         for (i, w) in self.demo.waypoints.iter().enumerate() {
             c.within_limits(
