@@ -8,6 +8,7 @@ pub mod config;
 pub mod geometry;
 pub mod image_io;
 pub mod msg;
+pub mod reference;
 pub mod robot;
 pub mod timing;
 pub mod trajectory;

@@ -183,6 +183,11 @@ pub struct Features {
     pub header: Header,
     /// `header.seq` of the [`ImageFrame`] these come from.
     pub frame_seq: u64,
+    /// Measured joint positions at the exposure (from the frame), rad: the
+    /// measurement and the camera pose it was taken from travel together.
+    pub q_at_exposure_rad: Joints,
+    /// Measured joint velocities at the exposure, rad/s.
+    pub qd_at_exposure_rad_s: Joints,
     /// Number of used entries of `items`.
     pub count: u32,
     pub _pad: u32,

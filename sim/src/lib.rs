@@ -1,1 +1,2 @@
 pub mod plant;
+pub mod render;

@@ -19,9 +19,20 @@ pub struct Scenario {
     pub truth: Truth,
     /// What the controller side believes (never the truth).
     pub model: Model,
+    /// The task, shown to the robot as a reference image (teach-by-showing).
+    pub teach: Teach,
     /// The scripted motion `jog` plays by default.
     #[serde(default)]
     pub demo: Demo,
+}
+
+/// Where the camera must end up: the teach step renders the reference image
+/// from this pose relative to the TRUE object (sim side only).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Teach {
+    /// Desired camera pose in the object frame, oTc.
+    pub camera_in_object: PoseSpec,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]

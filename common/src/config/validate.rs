@@ -279,6 +279,7 @@ impl Scenario {
         m.tracker.validate(file, "model.tracker")?;
         m.observer.validate(file, "model.observer")?;
 
+        c.pose("teach.camera_in_object", &self.teach.camera_in_object)?;
         for (i, w) in self.demo.waypoints.iter().enumerate() {
             c.within_limits(
                 &format!("demo.waypoints[{i}].q_rad"),

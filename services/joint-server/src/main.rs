@@ -8,13 +8,22 @@ use clap::Parser;
 use common::bus::{Bus, install_shutdown_handler, shutdown_requested};
 use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::Scenario;
-use common::msg::{JointCommand, JointState, joint_status, process_state};
+use common::geometry::zyx_from_rotation;
+use common::msg::{JointCommand, JointState, Pose, SimTruth, joint_status, process_state};
+use common::robot::ArmModel;
 use common::timing::{now_ns, sleep_until_ns, try_enable_realtime};
 use joint_server::{Interpolator, Limits, State};
 use sim::plant::{DriveParams, PidGains, Plant};
 
 /// Longest time the shutdown brake may take before the process exits anyway, s.
 const SHUTDOWN_BRAKE_TIMEOUT_S: f64 = 10.0;
+/// Rate of `{ns}/sim/truth` (DESIGN §4), Hz.
+const TRUTH_RATE_HZ: f64 = 100.0;
+
+fn pose_msg(t: &nalgebra::Isometry3<f64>) -> Pose {
+    let v = t.translation.vector;
+    Pose { xyz_m: [v.x, v.y, v.z], zyx_rad: zyx_from_rotation(t.rotation) }
+}
 
 /// The 1 kHz joint server with a simulated CRS A465.
 #[derive(Debug, Parser)]
@@ -75,6 +84,12 @@ fn main() {
     let commands = bus
         .subscriber::<JointCommand>()
         .unwrap_or_else(|e| fatal("joint-server", e));
+    let truth_pub = bus.publisher::<SimTruth>().unwrap_or_else(|e| fatal("joint-server", e));
+    // Validation guarantees these parse.
+    let true_e_t_c = scenario.truth.e_t_c.to_isometry().unwrap_or_else(|e| fatal("joint-server", e));
+    let true_b_t_o = scenario.truth.object_pose.to_isometry().unwrap_or_else(|e| fatal("joint-server", e));
+    let arm = ArmModel::crs_a465();
+    let truth_every = (scenario.joint_server.rate_hz / TRUTH_RATE_HZ).round().max(1.0) as u64;
     let period_ns = (1e9 / scenario.joint_server.rate_hz).round() as u64;
     let mut status = bus
         .status_reporter(period_ns)
@@ -185,6 +200,20 @@ fn main() {
         });
         if let Err(e) = published {
             status.record_error(&e.to_string());
+        }
+        if status.cycles() % truth_every == 0 {
+            // The simulated world is the sim side's to publish; controllers never read it.
+            let b_t_c = arm.camera_pose(&q, &true_e_t_c);
+            let published = truth_pub.publish_with(0, |t| {
+                t.q_rad = q;
+                t.b_t_c = pose_msg(&b_t_c);
+                t.b_t_o = pose_msg(&true_b_t_o);
+                // Distances come with the collision geometry (dcc issue).
+                t.clearance_m = f64::NAN;
+            });
+            if let Err(e) = published {
+                status.record_error(&e.to_string());
+            }
         }
         status.record_cycle(lateness, now_ns() - woke);
         let _ = status.tick();

@@ -28,6 +28,15 @@ struct Args {
     /// stop it afterwards (measures without ./run.sh).
     #[arg(long, value_name = "SCENARIO")]
     with_joint_server: Option<PathBuf>,
+    /// Run this subscriber with SCHED_FIFO at this priority (when permitted),
+    /// as a real-time consumer of the joint state would.
+    #[arg(long, value_name = "PRIORITY")]
+    realtime: Option<i32>,
+    /// Busy-poll the subscriber instead of waiting on its event: separates
+    /// the transport's latency from the OS wake-up latency. Spins one core
+    /// for the whole window: a measurement only, never how services run.
+    #[arg(long)]
+    busy_poll: bool,
 }
 
 fn main() {
@@ -48,6 +57,9 @@ fn main() {
         ns = format!("lat-{}", std::process::id());
         spawn_joint_server(&ns, scenario)
     });
+    if let Some(priority) = args.realtime {
+        println!("subscriber real-time setup: {}", common::timing::try_enable_realtime(priority));
+    }
     let bus = Bus::open(&ns, "latency").unwrap_or_else(|e| fatal("latency", e));
     let states = bus
         .subscriber::<JointState>()

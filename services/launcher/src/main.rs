@@ -4,11 +4,12 @@
 
 mod pipeline;
 mod supervise;
+mod teach;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use clap::Parser;
+use clap::{Parser, Subcommand};
 use common::bus::{Bus, install_shutdown_handler};
 use common::cli::{fatal, init_logging};
 use common::config::Scenario;
@@ -16,13 +17,15 @@ use common::config::Scenario;
 use pipeline::{Pipeline, RunContext, parse_replacement};
 use supervise::Outcome;
 
-/// Runs a cavs process set: by default the joint server and the jog demo
-/// motion of the scenario. Exit code: 0 when the run completed, 1 when a
-/// process failed or the run timed out, 2 for a configuration error, 130 on
-/// Ctrl-C.
+/// Runs a cavs process set from a pipeline file (default: the simulated
+/// robot, camera, tracker and observer, driven through the scenario's demo
+/// motion). Exit code: 0 when the run completed, 1 when a process failed or
+/// the run timed out, 2 for bad input or configuration, 130 on Ctrl-C.
 #[derive(Debug, Parser)]
 #[command(name = "run.sh", version, about, long_about = None)]
 struct Args {
+    #[command(subcommand)]
+    command: Option<Mode>,
     /// Scenario file.
     #[arg(long, default_value = "config/conrod.toml")]
     scenario: PathBuf,
@@ -47,9 +50,28 @@ struct Args {
     /// pipeline's `run.timeout_s`.
     #[arg(long)]
     timeout_s: Option<f64>,
+    /// Teach with this reference image (PNG, any colour type) instead of
+    /// rendering one from the scenario's `[teach]` pose.
+    #[arg(long, value_name = "PNG", global = true)]
+    reference: Option<PathBuf>,
+    /// Joint configuration the `--reference` image was taken at (six
+    /// comma-separated angles, rad): lets the tracker match the features to
+    /// the model through the rough object pose.
+    #[arg(long, value_name = "Q", value_delimiter = ',', allow_negative_numbers = true, global = true)]
+    reference_q: Option<Vec<f64>>,
     /// Print the resolved process list and exit.
     #[arg(long)]
     dry_run: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Subcommand)]
+enum Mode {
+    /// Run the pipeline (the default; preceded by the teach step when the
+    /// pipeline sets `run.teach_first`).
+    Run,
+    /// Only the teach step: leaves reference.png and reference_features.toml
+    /// in a new run directory.
+    Teach,
 }
 
 fn main() {
@@ -89,7 +111,32 @@ fn main() {
         run_dir: &run_dir,
     };
 
+    let reference_q: Option<common::msg::Joints> = match &args.reference_q {
+        None => None,
+        Some(v) => match v.as_slice().try_into() {
+            Ok(q) => Some(q),
+            Err(_) => {
+                eprintln!("run.sh: --reference-q: {} values, expected six angles in rad", v.len());
+                std::process::exit(2);
+            }
+        },
+    };
+    if let Some(png) = &args.reference {
+        if !png.is_file() {
+            eprintln!("run.sh: --reference {}: no such file, expected a PNG image", png.display());
+            std::process::exit(2);
+        }
+    }
+    let mode = args.command.unwrap_or(Mode::Run);
+    if args.reference.is_some() && mode == Mode::Run && !pipeline.run.teach_first {
+        eprintln!("run.sh: --reference: this pipeline runs no teach step; use `./run.sh teach --reference PNG`");
+        std::process::exit(2);
+    }
+
     if args.dry_run {
+        for t in &pipeline.teach {
+            println!("teach {}: {} {}", t.name, pipeline::executable(&t.binary, &bin_dir).display(), pipeline::expand_args(&t.args, &t.name, &ctx).join(" "));
+        }
         for p in &pipeline.processes {
             println!(
                 "{} ({:?}): {} {}",
@@ -107,6 +154,19 @@ fn main() {
     let bus = Bus::open(&ns, "launcher").unwrap_or_else(|e| fatal("launcher", e));
     println!("run directory: {}", run_dir.display());
     println!("namespace:     {ns}");
+
+    if mode == Mode::Teach || pipeline.run.teach_first {
+        let user = args.reference.as_deref().map(|image| teach::UserReference { image, capture_q_rad: reference_q });
+        let timeout = Duration::from_secs_f64(pipeline.run.teach_timeout_s);
+        if let Err(e) = teach::run_teach(&pipeline.teach, &ctx, &bin_dir, timeout, user.as_ref()) {
+            eprintln!("run.sh: {e}");
+            std::process::exit(1);
+        }
+        if mode == Mode::Teach {
+            println!("teach completed: {}", run_dir.join(common::reference::REFERENCE_FEATURES_FILE).display());
+            return;
+        }
+    }
 
     let (outcome, mut running) =
         supervise::run(&pipeline.processes, &ctx, &bin_dir, &pipeline.run, &bus);

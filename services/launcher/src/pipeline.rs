@@ -12,8 +12,29 @@ use serde::Deserialize;
 #[serde(deny_unknown_fields)]
 pub struct Pipeline {
     pub run: RunSettings,
+    /// The teach step: commands run to completion, in order, that leave
+    /// `reference.png` and `reference_features.toml` in the run directory.
+    #[serde(default)]
+    pub teach: Vec<TeachStep>,
     #[serde(rename = "process")]
     pub processes: Vec<ProcessSpec>,
+}
+
+/// One command of the teach step.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeachStep {
+    /// Step name: log file `teach-<name>.log`.
+    pub name: String,
+    /// Workspace binary name or a path.
+    pub binary: String,
+    /// Arguments, with the placeholders of [`ProcessSpec::args`].
+    #[serde(default)]
+    pub args: Vec<String>,
+    /// This step renders the reference image: skipped when the user supplies
+    /// one with `--reference`.
+    #[serde(default)]
+    pub renders_reference: bool,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -25,6 +46,16 @@ pub struct RunSettings {
     pub ready_timeout_s: f64,
     /// Grace period between SIGTERM and SIGKILL when stopping, s.
     pub stop_grace_s: f64,
+    /// Run the teach step before the processes on a plain `./run.sh`.
+    #[serde(default)]
+    pub teach_first: bool,
+    /// Longest a teach step may take, s.
+    #[serde(default = "default_teach_timeout_s")]
+    pub teach_timeout_s: f64,
+}
+
+fn default_teach_timeout_s() -> f64 {
+    60.0
 }
 
 /// How a process takes part in a run.
@@ -87,6 +118,7 @@ impl Pipeline {
         positive("run.timeout_s", self.run.timeout_s)?;
         positive("run.ready_timeout_s", self.run.ready_timeout_s)?;
         positive("run.stop_grace_s", self.run.stop_grace_s)?;
+        positive("run.teach_timeout_s", self.run.teach_timeout_s)?;
         if self.processes.is_empty() {
             return Err(ConfigError::new(
                 file,
@@ -127,12 +159,13 @@ impl Pipeline {
     ) -> Result<(), String> {
         let names = self_names(&self.processes);
         for (name, binary) in replace {
-            let p = self
-                .processes
-                .iter_mut()
-                .find(|p| &p.name == name)
-                .ok_or_else(|| format!("--replace {name}=...: no process `{name}` in the pipeline, expected one of {names}"))?;
-            p.binary = binary.clone();
+            if let Some(p) = self.processes.iter_mut().find(|p| &p.name == name) {
+                p.binary = binary.clone();
+            } else if let Some(t) = self.teach.iter_mut().find(|t| &t.name == name) {
+                t.binary = binary.clone();
+            } else {
+                return Err(format!("--replace {name}=...: no process `{name}` in the pipeline, expected one of {names}"));
+            }
         }
         for name in without {
             let before = self.processes.len();
@@ -160,28 +193,35 @@ fn self_names(processes: &[ProcessSpec]) -> String {
         .join(", ")
 }
 
+/// Arguments with the placeholders filled in.
+pub fn expand_args(args: &[String], name: &str, ctx: &RunContext) -> Vec<String> {
+    args.iter()
+        .map(|a| {
+            a.replace("{ns}", ctx.ns)
+                .replace("{scenario}", &ctx.scenario.display().to_string())
+                .replace("{run_dir}", &ctx.run_dir.display().to_string())
+                .replace("{name}", name)
+        })
+        .collect()
+}
+
+/// The executable: a path if `binary` contains `/`, else the workspace
+/// binary of that name beside `bin_dir`.
+pub fn executable(binary: &str, bin_dir: &Path) -> PathBuf {
+    if binary.contains('/') {
+        PathBuf::from(binary)
+    } else {
+        bin_dir.join(binary)
+    }
+}
+
 impl ProcessSpec {
-    /// Arguments with the placeholders filled in.
     pub fn expanded_args(&self, ctx: &RunContext) -> Vec<String> {
-        self.args
-            .iter()
-            .map(|a| {
-                a.replace("{ns}", ctx.ns)
-                    .replace("{scenario}", &ctx.scenario.display().to_string())
-                    .replace("{run_dir}", &ctx.run_dir.display().to_string())
-                    .replace("{name}", &self.name)
-            })
-            .collect()
+        expand_args(&self.args, &self.name, ctx)
     }
 
-    /// The executable: a path if `binary` contains `/`, else the workspace
-    /// binary of that name beside `bin_dir`.
     pub fn executable(&self, bin_dir: &Path) -> PathBuf {
-        if self.binary.contains('/') {
-            PathBuf::from(&self.binary)
-        } else {
-            bin_dir.join(&self.binary)
-        }
+        executable(&self.binary, bin_dir)
     }
 }
 

@@ -36,39 +36,39 @@ pub enum Outcome {
     TimedOut,
 }
 
-fn spawn(spec: &ProcessSpec, ctx: &RunContext, bin_dir: &Path) -> Result<Running, String> {
-    let exe = spec.executable(bin_dir);
+/// Starts `exe` with its output in `log`, in its own process group (the
+/// terminal's Ctrl-C reaches only the launcher, which then stops the
+/// processes in a safe order).
+pub fn spawn_logged(name: &str, exe: &Path, args: &[String], log: &Path, ctx: &RunContext) -> Result<Child, String> {
     if !exe.is_file() {
         return Err(format!(
-            "process `{}`: binary {} not found (is it built? ./run.sh builds the workspace)",
-            spec.name,
+            "process `{name}`: binary {} not found (is it built? ./run.sh builds the workspace)",
             exe.display()
         ));
     }
-    let log = ctx.run_dir.join(format!("{}.log", spec.name));
-    let out = File::create(&log).map_err(|e| format!("cannot create {}: {e}", log.display()))?;
+    let out = File::create(log).map_err(|e| format!("cannot create {}: {e}", log.display()))?;
     let err = out
         .try_clone()
         .map_err(|e| format!("cannot share {}: {e}", log.display()))?;
-    let mut cmd = Command::new(&exe);
-    cmd.args(spec.expanded_args(ctx))
+    let mut cmd = Command::new(exe);
+    cmd.args(args)
         .env("CAVS_NS", ctx.ns)
         .env("CAVS_RUN_DIR", ctx.run_dir)
         .env("CAVS_SCENARIO", ctx.scenario)
         .stdin(Stdio::null())
         .stdout(out)
         .stderr(err);
-    // Own process group: the terminal's Ctrl-C reaches only the launcher,
-    // which then stops the processes in a safe order.
     std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
-    let child = cmd.spawn().map_err(|e| {
-        format!(
-            "process `{}`: cannot start {}: {e}",
-            spec.name,
-            exe.display()
-        )
-    })?;
-    tracing::info!(process = %spec.name, pid = child.id(), binary = %exe.display(), "started");
+    let child = cmd
+        .spawn()
+        .map_err(|e| format!("process `{name}`: cannot start {}: {e}", exe.display()))?;
+    tracing::info!(process = %name, pid = child.id(), binary = %exe.display(), "started");
+    Ok(child)
+}
+
+fn spawn(spec: &ProcessSpec, ctx: &RunContext, bin_dir: &Path) -> Result<Running, String> {
+    let log = ctx.run_dir.join(format!("{}.log", spec.name));
+    let child = spawn_logged(&spec.name, &spec.executable(bin_dir), &spec.expanded_args(ctx), &log, ctx)?;
     Ok(Running {
         spec: spec.clone(),
         child,
