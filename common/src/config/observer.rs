@@ -57,10 +57,10 @@ impl Default for ObserverConfig {
         ObserverConfig {
             p0_diag: [1.0; OBSERVER_STATES],
             process_noise_per_s: [
-                1e-6, 1e-6, 1e-6, // (1 mm)^2/s
-                1e-4, 1e-4, 1e-4, // (0.57 deg)^2/s
-                1e-3, 1e-3, 1e-3, // (32 mm/s)^2/s
-                1e-3, 1e-3, 1e-3, // (1.8 deg/s)^2/s
+                1e-7, 1e-7, 1e-7, // (0.32 mm)^2/s
+                1e-5, 1e-5, 1e-5, // (0.18 deg)^2/s
+                1e-5, 1e-5, 1e-5, // (3.2 mm/s)^2/s
+                1e-5, 1e-5, 1e-5, // (0.18 deg/s)^2/s
             ],
             pixel_sigma_px: 2.0,
             lost_feature_variance_px2: 1e10,
@@ -145,36 +145,52 @@ impl ObserverConfig {
 mod tests {
     use super::*;
 
+    /// The [model.observer] table recommended for the scenario files.
+    const SNIPPET: &str = "\
+p0_diag = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+process_noise_per_s = [1e-7, 1e-7, 1e-7, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]
+pixel_sigma_px = 2.0
+lost_feature_variance_px2 = 1e10
+divergence_nis_per_dof = 25.0
+divergence_consecutive = 3
+pnp_max_iterations = 50
+pnp_step_tolerance = 1e-10
+pnp_max_rms_px = 10.0
+min_features_update = 3
+min_features_pnp = 4
+";
+
     fn check(config: &ObserverConfig) -> Result<(), ConfigError> {
         config.validate(Path::new("s.toml"), "model.observer")
     }
 
     #[test]
-    fn default_is_valid_and_round_trips_through_toml() {
-        let config = ObserverConfig::default();
-        assert!(check(&config).is_ok());
-        let text = toml::to_string(&config).expect("serialise");
-        let back: ObserverConfig = toml::from_str(&text).expect("parse");
-        assert_eq!(back, config);
-        assert_eq!(config.p0_diag, [1.0; 12], "thesis 4.5.5: P0 = I");
+    fn recommended_snippet_parses_to_the_default_and_validates() {
+        let parsed: ObserverConfig = toml::from_str(SNIPPET).expect("snippet parses");
+        assert_eq!(parsed, ObserverConfig::default());
+        assert!(check(&parsed).is_ok());
+        assert_eq!(parsed.p0_diag, [1.0; 12], "thesis 4.5.5: P0 = I");
+        let text = toml::to_string(&parsed).expect("serialise");
+        assert_eq!(toml::from_str::<ObserverConfig>(&text).ok(), Some(parsed));
     }
 
     #[test]
     fn unknown_and_missing_keys_are_errors() {
-        let text = toml::to_string(&ObserverConfig::default()).expect("serialise");
-        let extra = format!("{text}\npixel_sigma = 1.0\n");
+        let extra = format!("{SNIPPET}pixel_sigma = 1.0\n");
         assert!(toml::from_str::<ObserverConfig>(&extra).is_err());
-        let missing: String = text
-            .lines()
-            .filter(|l| !l.starts_with("pnp_max_rms_px"))
-            .collect::<Vec<_>>()
-            .join("\n");
+        let missing = SNIPPET.replace("pnp_max_rms_px = 10.0\n", "");
         assert!(toml::from_str::<ObserverConfig>(&missing).is_err());
+        let short = SNIPPET.replace(
+            "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]",
+            "[1.0]",
+        );
+        assert!(toml::from_str::<ObserverConfig>(&short).is_err());
     }
 
     #[test]
     fn out_of_range_values_name_the_key() {
-        let cases: [(&str, fn(&mut ObserverConfig)); 7] = [
+        type Edit = fn(&mut ObserverConfig);
+        let cases: [(&str, Edit); 7] = [
             ("model.observer.p0_diag[4]", |c| c.p0_diag[4] = 0.0),
             ("model.observer.process_noise_per_s[11]", |c| {
                 c.process_noise_per_s[11] = f64::NAN

@@ -1,1 +1,118 @@
-fn main() {}
+//! Timing of the observer: one EKF update (predict + correct with the 10
+//! conrod features) and one PnP (re-)initialisation solve.
+//! Run: `cargo bench -p observer --bench ekf` (target: update <= 50 us).
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use common::camera::CameraIntrinsics;
+use common::config::{DlsConfig, ObserverConfig};
+use common::geometry::{rotation_from_zyx, rz};
+use common::timing::Summary;
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Vector6};
+use observer::pnp::{PnpModel, PnpSettings, solve};
+use observer::{Outcome, PoseObserver};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, Normal};
+
+const UPDATES: usize = 10_000;
+const PNP_SOLVES: usize = 1_000;
+const CONROD_M: [[f64; 3]; 10] = [
+    [0.076, 0.031, 0.0],
+    [0.064, 0.031, -0.003],
+    [0.058, 0.015, 0.0],
+    [0.054, 0.0, 0.0],
+    [0.058, -0.015, 0.0],
+    [0.064, -0.031, -0.003],
+    [0.076, -0.031, 0.0],
+    [0.037, 0.0, -0.008],
+    [0.019, 0.0, -0.008],
+    [0.0, 0.0, -0.008],
+];
+
+/// Noisy (2 px) conrod features at `c_t_o`, one frame per entry.
+fn frames(
+    c_t_o: &Isometry3<f64>,
+    camera: &CameraIntrinsics,
+    count: usize,
+) -> Vec<Vec<Option<[f64; 2]>>> {
+    let mut rng = StdRng::seed_from_u64(1);
+    let noise = Normal::new(0.0, 2.0).expect("sigma");
+    (0..count)
+        .map(|_| {
+            CONROD_M
+                .iter()
+                .map(|p| {
+                    let uv = camera.project(&(c_t_o * Point3::from(*p)))?;
+                    Some([
+                        uv[0] + noise.sample(&mut rng),
+                        uv[1] + noise.sample(&mut rng),
+                    ])
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn report(name: &str, samples_ns: &mut [u64]) {
+    let s = Summary::of(samples_ns);
+    let us = |ns: u64| ns as f64 / 1e3;
+    println!(
+        "{name}: {} runs, median {:.1} us, p99 {:.1} us, max {:.1} us",
+        s.count,
+        us(s.p50),
+        us(s.p99),
+        us(s.max)
+    );
+}
+
+fn main() {
+    let camera = CameraIntrinsics::thesis_xc_hr70();
+    let dls = DlsConfig {
+        kappa_max: 0.02,
+        eps: 0.04,
+    };
+    let c_t_o = Isometry3::from_parts(
+        Translation3::new(-0.03, 0.01, 0.32),
+        rotation_from_zyx([0.6, 0.5, 3.0]),
+    );
+    let data = frames(&c_t_o, &camera, 100);
+    let mut obs = PoseObserver::new(ObserverConfig::default(), dls, &CONROD_M, camera)
+        .expect("valid observer");
+    let b_r_c = Rotation3::from_euler_angles(3.0, 0.2, 0.1);
+    obs.update(0.0, Vector6::zeros(), b_r_c, &data[0])
+        .expect("initialised");
+    // A non-zero twist exercises every term of the prediction; it is small
+    // enough that the static features stay consistent (no re-initialisation).
+    let twist = Vector6::new(1e-5, -2e-5, 5e-6, 2e-5, -1e-5, 3e-5);
+    let mut samples = Vec::with_capacity(UPDATES);
+    let mut not_updated = 0;
+    for k in 0..UPDATES {
+        let features = &data[k % data.len()];
+        let start = Instant::now();
+        let result = obs.update(black_box(1.0 / 30.0), twist, b_r_c, black_box(features));
+        samples.push(start.elapsed().as_nanos() as u64);
+        if black_box(result.expect("valid input")).outcome != Outcome::Updated {
+            not_updated += 1;
+        }
+    }
+    println!("updates that were not plain predict + correct: {not_updated}");
+    report("EKF update (predict + 10 features)", &mut samples);
+
+    let model = PnpModel::new(CONROD_M.iter().map(|p| Point3::from(*p)).collect());
+    let settings = PnpSettings {
+        max_iterations: 50,
+        step_tolerance: 1e-10,
+    };
+    let guess = c_t_o * rz(45f64.to_radians());
+    let mut samples = Vec::with_capacity(PNP_SOLVES);
+    for k in 0..PNP_SOLVES {
+        let features = &data[k % data.len()];
+        let start = Instant::now();
+        let solution = solve(&model, black_box(features), &camera, &[guess], &settings);
+        samples.push(start.elapsed().as_nanos() as u64);
+        black_box(solution.expect("solved"));
+    }
+    report("PnP solve (10 features, guess 45 deg off)", &mut samples);
+}

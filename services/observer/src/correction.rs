@@ -111,8 +111,8 @@ mod tests {
     use crate::state::{c_t_o, from_pose};
     use common::geometry::rotation_from_zyx;
     use nalgebra::{Isometry3, Translation3};
+    use rand::SeedableRng;
     use rand::rngs::StdRng;
-    use rand::{Rng, SeedableRng};
     use rand_distr::{Distribution, StandardNormal};
 
     fn conrod() -> Vec<Point3<f64>> {
@@ -132,7 +132,13 @@ mod tests {
             rotation_from_zyx([0.5, 0.2, -0.3]),
         );
         let p = StateMatrix::from_diagonal(&StateVector::from_fn(|i, _| {
-            if i < 3 { 1e-6 } else if i < 6 { 1e-4 } else { 1e-2 }
+            if i < 3 {
+                1e-6
+            } else if i < 6 {
+                1e-4
+            } else {
+                1e-2
+            }
         }));
         (from_pose(&pose), p, CameraIntrinsics::thesis_xc_hr70())
     }
@@ -159,8 +165,8 @@ mod tests {
             features[j] = None;
         }
         let (mut xa, mut pa) = (x0, p0);
-        let with_lost = correct(&mut xa, &mut pa, &features, &conrod(), &cam, &noise())
-            .expect("update");
+        let with_lost =
+            correct(&mut xa, &mut pa, &features, &conrod(), &cam, &noise()).expect("update");
         let kept: Vec<usize> = (0..10).filter(|j| features[*j].is_some()).collect();
         let points: Vec<_> = kept.iter().map(|j| conrod()[*j]).collect();
         let tracked: Vec<_> = kept.iter().map(|j| features[*j]).collect();
@@ -170,7 +176,10 @@ mod tests {
         assert!((with_lost.nis - without.nis).abs() < 1e-6 * without.nis.max(1.0));
         assert!((xa - xb).amax() < 1e-10, "{}", (xa - xb).amax());
         assert!((pa - pb).amax() < 1e-9 * pb.amax());
-        assert!(xa != x0, "the tracked features must still correct the state");
+        assert!(
+            xa != x0,
+            "the tracked features must still correct the state"
+        );
     }
 
     /// With the truth drawn from the prior, the NIS averages its degrees of
@@ -188,8 +197,8 @@ mod tests {
             let truth = x0 + l * w;
             let features = observe(&truth, &cam, &mut rng);
             let (mut x, mut p) = (x0, p0);
-            let innovation = correct(&mut x, &mut p, &features, &conrod(), &cam, &noise())
-                .expect("update");
+            let innovation =
+                correct(&mut x, &mut p, &features, &conrod(), &cam, &noise()).expect("update");
             nis_sum += innovation.nis;
             assert!(p.cholesky().is_some());
             assert!((0..12).all(|i| p[(i, i)] <= p0[(i, i)] + 1e-15));
@@ -206,6 +215,9 @@ mod tests {
         let mut p = p0;
         let features = vec![Some([500.0, 300.0]); 10];
         let result = correct(&mut x, &mut p, &features, &conrod(), &cam, &noise());
-        assert!(matches!(result, Err(CorrectionError::NotProjectable { index: 0 })));
+        assert!(matches!(
+            result,
+            Err(CorrectionError::NotProjectable { index: 0 })
+        ));
     }
 }

@@ -126,6 +126,7 @@ mod tests {
                 }
             }
         }
+        println!("C vs finite differences: worst relative error {worst:.1e}");
         assert!(worst < 1e-6, "worst relative error {worst}");
     }
 
@@ -144,7 +145,9 @@ mod tests {
                     let mut delta = nalgebra::Vector6::zeros();
                     delta[k] = t;
                     let dp = Translation3::new(delta[0], delta[1], delta[2]);
-                    let dr = UnitQuaternion::from_scaled_axis(Vector3::new(delta[3], delta[4], delta[5]));
+                    let dr = UnitQuaternion::from_scaled_axis(Vector3::new(
+                        delta[3], delta[4], delta[5],
+                    ));
                     let shifted = Isometry3::from_parts(
                         Translation3::from(pose.translation.vector + dp.vector),
                         dr * pose.rotation,
@@ -158,6 +161,7 @@ mod tests {
                 }
             }
         }
+        println!("PnP pose Jacobian vs finite differences: worst relative error {worst:.1e}");
         assert!(worst < 1e-6, "worst relative error {worst}");
     }
 

@@ -16,12 +16,12 @@
 //! rotation adds nothing to d(c p_o)/dt.
 
 use common::config::DlsConfig;
+use common::geometry::skew;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::rate_inverse::rate_inverse;
-use crate::state::{ANG, OMEGA, POS, StateMatrix, StateVector, VEL, angles, omega_base};
-use crate::state::{translation, velocity_base};
-use common::geometry::skew;
+use crate::state::{ANG, OMEGA, POS, StateMatrix, StateVector, VEL};
+use crate::state::{angles, omega_base, translation, velocity_base};
 
 /// The camera twist input u_obsv (eq. 4.26), in the camera frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -144,7 +144,8 @@ mod tests {
             }
             assert!(xd.rows(VEL, 6).iter().all(|v| *v == 0.0));
             // Orientation check independent of the angle parameterisation.
-            let w_rel_fd = theta_r_from_rotation(plus.rotation * minus.rotation.inverse()) / (2.0 * h);
+            let w_rel_fd =
+                theta_r_from_rotation(plus.rotation * minus.rotation.inverse()) / (2.0 * h);
             let w_rel = c_r_b * omega_base(&x) - u.w_rad_s;
             assert!((w_rel - w_rel_fd).amax() < 1e-8);
         }
@@ -180,6 +181,7 @@ mod tests {
                 worst = worst.max(error);
             }
         }
+        println!("continuous A vs finite differences: worst relative error {worst:.1e}");
         assert!(worst < 1e-6, "worst relative error {worst}");
     }
 }

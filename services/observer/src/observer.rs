@@ -89,7 +89,10 @@ impl PoseObserver {
             let max = MAX_FEATURES;
             return Err(ObserverError::ModelSize { count, min, max });
         }
-        if let Some(index) = model_points_m.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+        if let Some(index) = model_points_m
+            .iter()
+            .position(|p| !p.iter().all(|v| v.is_finite()))
+        {
             return Err(ObserverError::ModelPoint { index });
         }
         let points = model_points_m.iter().map(|p| Point3::from(*p)).collect();
@@ -107,8 +110,10 @@ impl PoseObserver {
         })
     }
 
-    /// The prior cTo (the model's rough bTo seen from the current camera)
-    /// used as a PnP start at the next (re-)initialisation.
+    /// The prior cTo (the model's rough bTo seen from the current camera),
+    /// one of the PnP starts at the next (re-)initialisation and the tie
+    /// breaker of the planar ambiguity at the first one. Keep it current
+    /// (set it before every update) for it to help a re-initialisation too.
     pub fn set_prior(&mut self, c_t_o: Isometry3<f64>) {
         self.prior = Some(c_t_o);
     }
@@ -119,11 +124,13 @@ impl PoseObserver {
         self.failed_tests = 0;
     }
 
-    /// One frame: predict over `dt_s` with the camera twist `[v; omega]`
-    /// (camera frame, m/s and rad/s, held constant over the step) and `b_r_c`
-    /// (camera orientation at the frame time), then correct by `features`
-    /// (pixels, one entry per model point, `None` = lost). Initialises from
-    /// PnP instead while not initialised.
+    /// One frame: predict over `dt_s` (s, >= 0) with the camera twist
+    /// `[v; omega]` (camera frame, m/s and rad/s, held constant over the
+    /// step: best the mean twist of [`crate::mean_camera_twist`]) and `b_r_c`
+    /// (camera orientation in the base frame at this frame's exposure), then
+    /// correct by `features` (pixels, one entry per model point, `None` =
+    /// lost). While not initialised, initialises from PnP instead.
+    /// An `Err` (bad input) leaves the filter untouched.
     pub fn update(
         &mut self,
         dt_s: f64,
@@ -155,7 +162,14 @@ impl PoseObserver {
         }
         let (mut x, mut p) = (self.x, self.p);
         let points = &self.model.points;
-        match correct(&mut x, &mut p, features, points, &self.intrinsics, &self.noise()) {
+        match correct(
+            &mut x,
+            &mut p,
+            features,
+            points,
+            &self.intrinsics,
+            &self.noise(),
+        ) {
             Ok(innovation) => {
                 self.x = x;
                 self.p = p;
@@ -224,7 +238,13 @@ impl PoseObserver {
         pnp: Option<PnpSolution>,
     ) -> UpdateReport {
         let failed_tests = self.failed_tests;
-        UpdateReport { outcome, features_used, innovation, failed_tests, pnp }
+        UpdateReport {
+            outcome,
+            features_used,
+            innovation,
+            failed_tests,
+            pnp,
+        }
     }
 
     /// The NIS test (eq. D.7's innovation): `divergence_consecutive` failures
@@ -317,18 +337,30 @@ impl PoseObserver {
             return Err(ObserverError::BadStep { dt_s });
         }
         if !twist.iter().all(|v| v.is_finite()) {
-            return Err(ObserverError::NotFinite { what: "camera twist" });
+            return Err(ObserverError::NotFinite {
+                what: "camera twist",
+            });
         }
         if !b_r_c.matrix().iter().all(|v| v.is_finite()) {
-            return Err(ObserverError::NotFinite { what: "camera orientation bRc" });
+            return Err(ObserverError::NotFinite {
+                what: "camera orientation bRc",
+            });
         }
         let expected = self.model.points.len();
         if features.len() != expected {
-            return Err(ObserverError::FeatureCount { expected, got: features.len() });
+            return Err(ObserverError::FeatureCount {
+                expected,
+                got: features.len(),
+            });
         }
-        let finite = features.iter().flatten().all(|uv| uv.iter().all(|v| v.is_finite()));
+        let finite = features
+            .iter()
+            .flatten()
+            .all(|uv| uv.iter().all(|v| v.is_finite()));
         if !finite {
-            return Err(ObserverError::NotFinite { what: "feature pixel" });
+            return Err(ObserverError::NotFinite {
+                what: "feature pixel",
+            });
         }
         Ok(())
     }

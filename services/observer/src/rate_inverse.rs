@@ -125,7 +125,11 @@ mod tests {
         let mut rng = StdRng::seed_from_u64(31);
         let dls = thesis_dls();
         for alpha in pitches(&mut rng) {
-            let a = [rng.random_range(-3.0..3.0), alpha, rng.random_range(-3.0..3.0)];
+            let a = [
+                rng.random_range(-3.0..3.0),
+                alpha,
+                rng.random_range(-3.0..3.0),
+            ];
             let e = zyx_rate_matrix(a);
             let generic = dls_inverse_dyn(
                 &DMatrix::from_column_slice(3, 3, e.as_slice()),
@@ -157,9 +161,14 @@ mod tests {
             };
             let fd_phi = (shifted(0, h) - shifted(0, -h)) / (2.0 * h);
             let fd_alpha = (shifted(1, h) - shifted(1, -h)) / (2.0 * h);
-            let scale = r.d.amax().max(1.0);
+            // Relative to the largest derivative: inside the damped region
+            // they reach ~400 per rad.
+            let scale = r.d_dalpha.amax().max(r.d_dphi.amax()).max(1.0);
             assert!((r.d_dphi - fd_phi).amax() < 1e-6 * scale, "alpha {alpha}");
-            assert!((r.d_dalpha - fd_alpha).amax() < 1e-6 * scale, "alpha {alpha}");
+            assert!(
+                (r.d_dalpha - fd_alpha).amax() < 1e-6 * scale,
+                "alpha {alpha}"
+            );
             assert_eq!(shifted(2, 0.3), r.d);
         }
     }
@@ -168,7 +177,8 @@ mod tests {
     fn stays_bounded_at_gimbal_lock() {
         let r = rate_inverse([0.2, FRAC_PI_2, 0.0], &thesis_dls());
         assert!(r.d.iter().all(|v| v.is_finite()));
-        // Largest gain s / (s^2 + k^2) of C.1 at sigma = 0 is 1 / kappa_max... bounded.
-        assert!(r.d.amax() < 1.0 / 0.02, "{}", r.d);
+        // Undamped, 1 / cos(alpha) would be infinite; C.1 bounds every gain
+        // s / (s^2 + k^2) by 1 / (2 kappa) = 25.
+        assert!(r.d.amax() <= 25.0, "{}", r.d);
     }
 }

@@ -50,7 +50,10 @@ pub fn omega_base(x: &StateVector) -> Vector3<f64> {
 
 /// cTo of a state.
 pub fn c_t_o(x: &StateVector) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::from(translation(x)), rotation_from_zyx(angles(x)))
+    Isometry3::from_parts(
+        Translation3::from(translation(x)),
+        rotation_from_zyx(angles(x)),
+    )
 }
 
 /// A state at pose `c_t_o` with the velocity states zero (initialisation).

@@ -67,6 +67,7 @@ mod tests {
     use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3, Vector6};
     use rand::rngs::StdRng;
     use rand::{Rng, SeedableRng};
+    use std::f64::consts::FRAC_PI_2;
 
     fn dls() -> DlsConfig {
         DlsConfig {
@@ -81,7 +82,11 @@ mod tests {
 
     fn random_case(rng: &mut StdRng) -> (StateVector, StepInput) {
         let pose = Isometry3::from_parts(
-            Translation3::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1), 0.4),
+            Translation3::new(
+                rng.random_range(-0.1..0.1),
+                rng.random_range(-0.1..0.1),
+                0.4,
+            ),
             rotation_from_zyx([
                 rng.random_range(-3.0..3.0),
                 rng.random_range(-1.4..1.4),
@@ -112,18 +117,19 @@ mod tests {
         for trial in 0..200 {
             let (mut x, input) = random_case(&mut rng);
             if trial % 8 == 0 {
-                x[ANG + 1] = if trial % 16 == 0 { 1.565 } else { -1.5708 };
+                x[ANG + 1] = if trial % 16 == 0 { 1.565 } else { -FRAC_PI_2 };
             }
             let (_, a) = predict(&x, &input, &dls());
             for k in 0..12 {
                 let (mut xp, mut xm) = (x, x);
                 xp[k] += h;
                 xm[k] -= h;
-                let fd = (predict(&xp, &input, &dls()).0 - predict(&xm, &input, &dls()).0)
-                    / (2.0 * h);
+                let fd =
+                    (predict(&xp, &input, &dls()).0 - predict(&xm, &input, &dls()).0) / (2.0 * h);
                 worst = worst.max((a.column(k) - fd).amax() / a.amax().max(1.0));
             }
         }
+        println!("transition A (RK4) vs finite differences: worst relative error {worst:.1e}");
         assert!(worst < 1e-6, "worst relative error {worst}");
     }
 
@@ -164,7 +170,11 @@ mod tests {
             worst_rad = worst_rad
                 .max(theta_r_from_rotation(predicted.rotation.inverse() * truth.rotation).norm());
         }
-        assert!(worst_m < 1e-9 && worst_rad < 1e-8, "{worst_m} m, {worst_rad} rad");
+        // RK4's local error is O(dt^5) = 4e-8 times the angle dynamics' scale.
+        assert!(
+            worst_m < 1e-9 && worst_rad < 1e-7,
+            "{worst_m} m, {worst_rad} rad"
+        );
     }
 
     /// exp of a body twist [v; w] on SE(3): the pose after moving with the

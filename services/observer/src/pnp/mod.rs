@@ -6,7 +6,9 @@
 //! the plane-homography pose (`planar`), and every given guess (the prior,
 //! the current estimate) turned about the line of sight through its
 //! centroid by 0, 90, 180 and 270 deg. The best result's planar mirror is
-//! refined too. The lowest reprojection error wins.
+//! refined too. The lowest reprojection error wins, except that among
+//! statistically tied minima (the planar two-fold ambiguity under noise) the
+//! one whose plane normal is closest to the first guess's is taken.
 
 mod planar;
 mod refine;
@@ -17,8 +19,12 @@ pub use refine::{PnpSettings, PnpSolution, refine, reprojection_cost};
 use std::f64::consts::FRAC_PI_2;
 
 use common::camera::CameraIntrinsics;
-use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 
+/// Minima whose squared reprojection error is within this factor of the
+/// best count as tied: for the conrod with 2 px noise the two planar
+/// solutions differ by about 10 %, and noise can make the wrong one lower.
+const AMBIGUITY_COST_RATIO: f64 = 1.3;
 /// Turns about the line of sight tried for every guess, rad.
 const SIGHT_TURNS_RAD: [f64; 4] = [0.0, FRAC_PI_2, 2.0 * FRAC_PI_2, 3.0 * FRAC_PI_2];
 
@@ -38,7 +44,12 @@ impl PnpModel {
 
     fn centroid(&self) -> Point3<f64> {
         let n = self.points.len().max(1) as f64;
-        Point3::from(self.points.iter().fold(nalgebra::Vector3::zeros(), |s, p| s + p.coords) / n)
+        Point3::from(
+            self.points
+                .iter()
+                .fold(nalgebra::Vector3::zeros(), |s, p| s + p.coords)
+                / n,
+        )
     }
 }
 
@@ -82,21 +93,39 @@ pub fn solve(
         }
     }
     let run = |start: &Isometry3<f64>| refine(start, &model.points, features, intrinsics, settings);
-    let mut best = starts.iter().fold(None, |best, start| better(best, run(start)));
-    if let (Some(plane), Some(b)) = (&model.plane, best)
-        && let Some(mirror) = mirror_pose(plane, &b.c_t_o)
+    let mut solutions: Vec<PnpSolution> = starts.iter().filter_map(run).collect();
+    let best = lowest(&solutions)?;
+    if let Some(plane) = &model.plane
+        && let Some(mirror) = mirror_pose(plane, &best.c_t_o)
     {
-        best = better(best, run(&mirror));
+        solutions.extend(run(&mirror));
     }
-    best
+    let best = lowest(&solutions)?;
+    let (Some(plane), Some(reference)) = (&model.plane, guesses.first()) else {
+        return Some(best);
+    };
+    // Planar ambiguity: among the statistically tied minima, the one whose
+    // plane normal is closest to the reference guess's.
+    let normal = |pose: &Isometry3<f64>| pose.rotation * plane.o_t_plane.rotation * Vector3::z();
+    let reference_normal = normal(reference);
+    let tied = best.rms_px * best.rms_px * AMBIGUITY_COST_RATIO;
+    let chosen = solutions
+        .into_iter()
+        .filter(|s| s.rms_px * s.rms_px <= tied)
+        .min_by(|a, b| {
+            let angle = |s: &PnpSolution| normal(&s.c_t_o).angle(&reference_normal);
+            angle(a).total_cmp(&angle(b))
+        })?;
+    // The chosen start may have stopped at the iteration cap: polish it.
+    lowest(&[chosen, run(&chosen.c_t_o).unwrap_or(chosen)])
 }
 
-/// The lower-error solution of two.
-fn better(a: Option<PnpSolution>, b: Option<PnpSolution>) -> Option<PnpSolution> {
-    match (a, b) {
-        (Some(a), Some(b)) => Some(if b.rms_px < a.rms_px { b } else { a }),
-        (a, b) => a.or(b),
-    }
+/// The solution with the lowest reprojection error.
+fn lowest(solutions: &[PnpSolution]) -> Option<PnpSolution> {
+    solutions
+        .iter()
+        .copied()
+        .min_by(|a, b| a.rms_px.total_cmp(&b.rms_px))
 }
 
 #[cfg(test)]

@@ -52,7 +52,9 @@ impl ModelPlane {
 /// Hartley normalisation: centroid to the origin, mean distance sqrt(2).
 fn normaliser(xy: &[[f64; 2]]) -> Matrix3<f64> {
     let n = xy.len() as f64;
-    let (mx, my) = xy.iter().fold((0.0, 0.0), |(a, b), p| (a + p[0] / n, b + p[1] / n));
+    let (mx, my) = xy
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p[0] / n, b + p[1] / n));
     let mean_distance = xy.iter().map(|p| (p[0] - mx).hypot(p[1] - my)).sum::<f64>() / n;
     let s = if mean_distance > 0.0 {
         std::f64::consts::SQRT_2 / mean_distance
@@ -152,10 +154,7 @@ pub fn mirror_pose(plane: &ModelPlane, c_t_o: &Isometry3<f64>) -> Option<Isometr
     let axis = Unit::try_new(normal.cross(&mirrored), 1e-9)?;
     let angle = normal.dot(&mirrored).clamp(-1.0, 1.0).acos();
     let turn = UnitQuaternion::from_axis_angle(&axis, angle);
-    let turned_plane = Isometry3::from_parts(
-        Translation3::from(centre),
-        turn * c_t_plane.rotation,
-    );
+    let turned_plane = Isometry3::from_parts(Translation3::from(centre), turn * c_t_plane.rotation);
     Some(turned_plane * plane.o_t_plane.inverse())
 }
 
@@ -167,10 +166,16 @@ mod tests {
     #[test]
     fn homography_recovers_the_pose_of_an_exactly_planar_model() {
         let cam = CameraIntrinsics::thesis_xc_hr70();
-        let points: Vec<Point3<f64>> = [[0.0, 0.0], [0.07, 0.01], [0.05, -0.03], [0.01, 0.04], [0.03, 0.0]]
-            .iter()
-            .map(|p| Point3::new(p[0], p[1], 0.0))
-            .collect();
+        let points: Vec<Point3<f64>> = [
+            [0.0, 0.0],
+            [0.07, 0.01],
+            [0.05, -0.03],
+            [0.01, 0.04],
+            [0.03, 0.0],
+        ]
+        .iter()
+        .map(|p| Point3::new(p[0], p[1], 0.0))
+        .collect();
         let plane = ModelPlane::fit(&points).expect("plane");
         let truth = Isometry3::from_parts(
             Translation3::new(0.02, -0.01, 0.3),

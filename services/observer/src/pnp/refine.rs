@@ -6,6 +6,10 @@
 //! projection of eqs. 4.35-4.36. Steps perturb p += dp, R = exp([dtheta]x) R
 //! (camera frame); the normal equations (J^T J + lambda diag(J^T J)) delta =
 //! -J^T r use the analytic Jacobian of `measurement::pose_measurement`.
+//! With noisy features and a near-frontal, nearly planar model the cost has
+//! a flat valley (depth against tilt) in which Gauss-Newton converges only
+//! linearly; the iteration cap then leaves the pose within about 0.1 mm and
+//! 0.1 deg of the minimum, far inside the noise, and the EKF refines it.
 
 use common::camera::CameraIntrinsics;
 use nalgebra::{Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector3, Vector6};
@@ -115,8 +119,10 @@ pub fn refine(
                 pose = candidate;
                 cost = new_cost;
                 lambda = (lambda / 10.0).max(1e-12);
+                // A tiny step only means convergence near Gauss-Newton; a
+                // heavily damped step is tiny anywhere.
                 let step = delta.fixed_rows::<3>(0).norm() + delta.fixed_rows::<3>(3).norm();
-                if step < settings.step_tolerance {
+                if step < settings.step_tolerance && lambda <= LAMBDA_START {
                     break;
                 }
                 normal = normal_equations(&pose, points, features, intrinsics)?;
