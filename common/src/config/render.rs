@@ -64,7 +64,7 @@ impl Default for RenderConfig {
             table_height_m: 0.10,
             table_grey_mean: 90.0,
             table_texture_contrast_grey: 25.0,
-            table_texture_cell_m: 0.04,
+            table_texture_cell_m: 0.08,
             table_texture_seed: 7,
             outside_grey: 40.0,
             noise_sigma_grey: 2.0,
@@ -153,7 +153,7 @@ disc_grey = 230.0
 table_height_m = 0.10
 table_grey_mean = 90.0
 table_texture_contrast_grey = 25.0
-table_texture_cell_m = 0.04
+table_texture_cell_m = 0.08
 table_texture_seed = 7
 outside_grey = 40.0
 noise_sigma_grey = 2.0

@@ -3,12 +3,13 @@
 //! replicated. The kernel is symmetric, so blob centroids do not move.
 
 /// A normalised 1-D Gaussian kernel spanning 3 sigma each side, plus the
-/// scratch image of the row pass.
+/// scratch image of the row pass and one edge-padded row.
 #[derive(Debug, Clone)]
 pub(crate) struct GaussianBlur {
     kernel: Vec<f32>,
     radius: usize,
     scratch: Vec<f32>,
+    padded: Vec<f32>,
 }
 
 impl GaussianBlur {
@@ -29,34 +30,36 @@ impl GaussianBlur {
             kernel: raw.iter().map(|w| (w / total) as f32).collect(),
             radius,
             scratch: vec![0.0; width * height],
+            padded: vec![0.0; width + 2 * radius],
         })
     }
 
-    /// Blurs `image` (row-major, `width` px per row) in place.
+    /// Blurs `image` (row-major, `width` px per row) in place. Both passes
+    /// accumulate whole shifted rows per kernel tap, so they vectorise.
     pub(crate) fn apply(&mut self, image: &mut [f32], width: usize) {
         let r = self.radius;
-        let last = width.saturating_sub(1);
-        // Rows: image -> scratch.
+        if width == 0 {
+            return;
+        }
+        // Rows: image -> scratch, through a row padded by replicating its ends.
         for (src, dst) in image
             .chunks_exact(width)
             .zip(self.scratch.chunks_exact_mut(width))
         {
-            for (col, out) in dst.iter_mut().enumerate() {
-                *out = if col >= r && col + r <= last {
-                    let window = &src[col - r..=col + r];
-                    window.iter().zip(&self.kernel).map(|(v, w)| v * w).sum()
-                } else {
-                    self.kernel
-                        .iter()
-                        .enumerate()
-                        .map(|(k, w)| w * src[(col + k).saturating_sub(r).min(last)])
-                        .sum()
-                };
+            let (left, rest) = self.padded.split_at_mut(r);
+            let (middle, right) = rest.split_at_mut(width);
+            left.fill(src[0]);
+            middle.copy_from_slice(src);
+            right.fill(src[width - 1]);
+            dst.fill(0.0);
+            for (k, w) in self.kernel.iter().enumerate() {
+                for (out, v) in dst.iter_mut().zip(&self.padded[k..k + width]) {
+                    *out += w * v;
+                }
             }
         }
-        // Columns: scratch -> image, whole rows at a time (vectorises).
-        let height = image.len() / width.max(1);
-        let last_row = height.saturating_sub(1);
+        // Columns: scratch -> image, edge rows replicated.
+        let last_row = (image.len() / width).saturating_sub(1);
         for (row, dst) in image.chunks_exact_mut(width).enumerate() {
             dst.fill(0.0);
             for (k, w) in self.kernel.iter().enumerate() {

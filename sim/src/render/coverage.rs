@@ -4,9 +4,11 @@
 //! Coverage is computed on the disc's own plane, so it is exact perspective:
 //! each sub-sample ray is intersected with the plane and tested against the
 //! radius. The intensity centroid of the drawn blob is therefore the
-//! centroid of the disc's true perspective image (an ellipse whose centre is
-//! offset from the projected disc centre by about f R^2 sin(2 tilt) / (2 Z^2),
-//! well under 0.1 px beyond 0.2 m).
+//! centroid of the disc's true perspective image: an ellipse whose centre is
+//! offset from the projected disc centre by about f R^2 sin(2 tilt) / (2 Z^2)
+//! px (tilt between the disc normal and the optical axis). For 4 mm discs
+//! that is 0.18 px at 0.2 m and 30 deg, 0.03 px at 0.5 m: a real camera's
+//! blob centroids carry the same bias.
 
 use nalgebra::Vector3;
 
@@ -74,9 +76,9 @@ pub(crate) fn draw_disc(
     let mut touched = false;
     for row in pixels.row_min..=pixels.row_max {
         fill_corners(lower, row as f64 + 0.5);
-        let line = &mut radiance[row * width..(row + 1) * width];
-        for col in pixels.col_min..=pixels.col_max {
-            let k = col - pixels.col_min;
+        let line = &mut radiance[row * width + pixels.col_min..=row * width + pixels.col_max];
+        for (k, pixel) in line.iter_mut().enumerate() {
+            let col = pixels.col_min + k;
             let quad = [upper[k], upper[k + 1], lower[k], lower[k + 1]];
             let coverage = match classify(&quad, r_m) {
                 Class::Inside => 1.0,
@@ -95,8 +97,7 @@ pub(crate) fn draw_disc(
                     hits as f32 * sub_weight
                 }
             };
-            let background = line[col];
-            line[col] = background + coverage * (disc_grey - background);
+            *pixel += coverage * (disc_grey - *pixel);
             touched = true;
         }
         std::mem::swap(upper, lower);

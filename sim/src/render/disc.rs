@@ -148,8 +148,9 @@ mod tests {
             .project(&Point3::new(0.01, -0.02, 0.3))
             .expect("front");
         let r_px = 0.004 / 0.3 * camera.focal_m * camera.ku_px_per_m;
-        assert!((b.col_min as f64) <= u - r_px && (b.col_max as f64) >= u + r_px);
-        assert!((b.row_min as f64) <= v - r_px && (b.row_max as f64) >= v + r_px);
+        // Pixel (col, row) covers (col, row) +- 0.5.
+        assert!(b.col_min as f64 - 0.5 <= u - r_px && b.col_max as f64 + 0.5 >= u + r_px);
+        assert!(b.row_min as f64 - 0.5 <= v - r_px && b.row_max as f64 + 0.5 >= v + r_px);
         // Tight: a fronto-parallel square projects to a square.
         assert!((b.col_max - b.col_min) as f64 <= 2.0 * r_px + 2.0);
         let centre_ray = Vector3::new(0.01 / 0.3, -0.02 / 0.3, 1.0);
@@ -169,7 +170,7 @@ mod tests {
         // Edge-on.
         assert!(
             DiscView::new(
-                &(txyz(0.0, 0.0, 0.3) * rx(1.5707963267948966)),
+                &(txyz(0.0, 0.0, 0.3) * rx(std::f64::consts::FRAC_PI_2)),
                 &Point3::origin(),
                 0.004
             )

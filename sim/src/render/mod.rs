@@ -5,9 +5,8 @@
 //! base frame) with the object's features as bright discs in the object's
 //! x-y plane. Per frame:
 //!
-//! 1. background: every pixel's centre ray meets the table plane (one
-//!    division per pixel; the rays are affine in the pixel index, see
-//!    [`rays`]) and samples the table texture there;
+//! 1. background: pixel centre rays meet the table plane and sample its
+//!    mip-mapped texture there (exactly every 4 px, bilinear in between);
 //! 2. discs, farthest first: inside a conservative pixel box, each pixel's
 //!    exact perspective coverage (super-sampled on the rim) blends the disc
 //!    grey over the background;
@@ -15,6 +14,9 @@
 //! 4. Gaussian noise and 8-bit quantisation into the caller's buffer.
 //!
 //! All memory is allocated in [`Renderer::new`]; a frame allocates nothing.
+//! Pixel (col, row) is centred on (u, v) = (col, row), the convention of
+//! `CameraIntrinsics::project`: an intensity centroid sum(col w) / sum(w) is
+//! directly comparable with projected features.
 
 mod blur;
 mod coverage;
@@ -22,6 +24,7 @@ mod disc;
 mod rays;
 mod sensor;
 mod table;
+mod texture;
 
 #[cfg(test)]
 mod tests;
@@ -39,7 +42,8 @@ use coverage::{CoverageScratch, draw_disc};
 use disc::DiscView;
 use rays::PixelRays;
 use sensor::Sensor;
-use table::{Table, TableTexture};
+use table::{Table, TableView};
+use texture::TableTexture;
 
 /// What one frame showed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -111,20 +115,22 @@ impl Renderer {
             width,
             height,
             rays: PixelRays::new(camera),
-            table: Table {
-                height_m: config.table_height_m,
-                texture: TableTexture::new(
+            table: Table::new(
+                config.table_height_m,
+                TableTexture::new(
                     config.table_texture_cell_m,
                     config.table_grey_mean,
                     config.table_texture_contrast_grey,
                     config.table_texture_seed,
                 ),
-                outside_grey: config.outside_grey as f32,
-            },
+                config.outside_grey as f32,
+                width,
+                height,
+            ),
             disc_radius_m: config.disc_radius_m,
             disc_grey: config.disc_grey as f32,
             blur: GaussianBlur::new(config.blur_sigma_px, width, height),
-            sensor: Sensor::new(config.noise_sigma_grey, config.noise_seed),
+            sensor: Sensor::new(config.noise_sigma_grey, config.noise_seed, width),
             radiance: vec![0.0; width * height],
             discs: Vec::with_capacity(common::msg::MAX_FEATURES),
             scratch: CoverageScratch::new(width, supersampling),
@@ -158,9 +164,10 @@ impl Renderer {
         }
         let mut stats = RenderStats {
             outside_px: self.table.fill(
-                &self.rays.rotated(&b_t_c.rotation),
-                &b_t_c.translation.vector,
-                self.width,
+                &TableView {
+                    rays: self.rays.rotated(&b_t_c.rotation),
+                    camera_b_m: b_t_c.translation.vector,
+                },
                 &mut self.radiance,
             ),
             ..RenderStats::default()

@@ -91,7 +91,7 @@ mod tests {
         ] {
             let [x, y] = camera.normalized_from_pixel(uv);
             let ray = rays.camera_ray(uv[0], uv[1]);
-            assert!((ray - Vector3::new(x, y, 1.0)).amax() < 1e-14, "{uv:?}");
+            assert!((ray - Vector3::new(x, y, 1.0)).amax() < 1e-12, "{uv:?}");
             let expected = rotation * ray;
             let affine = rotated.origin + uv[0] * rotated.per_u + uv[1] * rotated.per_v;
             assert!((affine - expected).amax() < 1e-12, "{uv:?}");

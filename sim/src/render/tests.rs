@@ -277,7 +277,9 @@ fn the_texture_is_fixed_to_the_table() {
 
 #[test]
 fn noise_has_the_configured_sigma() {
-    for sigma in [2.0, 5.0] {
+    // (sigma, k, P(|g - 100| >= k)) with g = round(100 + sigma n):
+    // P(|n| >= (k - 0.5) / sigma), i.e. |n| >= 2.25 and >= 2.1.
+    for (sigma, k, tail) in [(2.0, 5.0, 0.024449), (5.0, 11.0, 0.035729)] {
         let config = RenderConfig {
             table_texture_contrast_grey: 0.0,
             table_grey_mean: 100.0,
@@ -304,13 +306,13 @@ fn noise_has_the_configured_sigma() {
             "{} vs {expected}",
             var.sqrt()
         );
-        // Gaussian tails: about 4.55 % beyond 2 sigma.
+        // Gaussian, not merely of the right variance: the tails match.
         let beyond = out
             .iter()
-            .filter(|&&g| (f64::from(g) - 100.0).abs() > 2.0 * sigma + 0.5)
+            .filter(|&&g| (f64::from(g) - 100.0).abs() >= k)
             .count() as f64
             / n;
-        assert!(beyond > 0.025 && beyond < 0.055, "{beyond}");
+        assert!((beyond / tail - 1.0).abs() < 0.05, "{beyond} vs {tail}");
     }
 }
 

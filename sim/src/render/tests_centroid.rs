@@ -31,9 +31,15 @@ fn ellipse_of_disc(
     )
 }
 
-/// Coverage-weighted centroid and area of the blob around `p_o`: weights
-/// (frame - background) / (disc grey - background), in a window of the
-/// disc's projected bounding square plus 2 px.
+/// Window half-size around a disc on its own plane, in disc radii: wide
+/// enough for the anti-aliased rim, narrower than the gap to the nearest
+/// conrod neighbour (12.6 mm apart, 3.1 mm lower) seen up to 30 deg off
+/// its normal.
+const WINDOW_RADII: f64 = 1.5;
+
+/// Coverage-weighted centroid and area of the blob of the disc at `p_o`:
+/// weights (frame - background) / (disc grey - background) over the pixels
+/// whose centre ray meets the disc's plane within WINDOW_RADII radii.
 fn measured_blob(
     camera: &CameraIntrinsics,
     frame: &[u8],
@@ -43,19 +49,28 @@ fn measured_blob(
     p_o: &Point3<f64>,
     r_m: f64,
 ) -> ([f64; 2], f64) {
+    let centre = (c_t_o * p_o).coords;
+    let normal = c_t_o.rotation * Vector3::z();
+    let reach_m = WINDOW_RADII * r_m;
     let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
     for (s1, s2) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
-        let corner = c_t_o * (p_o + Vector3::new(s1 * r_m, s2 * r_m, 0.0));
+        let corner = c_t_o * (p_o + Vector3::new(s1 * reach_m, s2 * reach_m, 0.0));
         let uv = camera.project(&corner).expect("in front");
         for k in 0..2 {
-            lo[k] = lo[k].min(uv[k] - 2.0);
-            hi[k] = hi[k].max(uv[k] + 2.0);
+            lo[k] = lo[k].min(uv[k] - 1.0).max(0.0);
+            hi[k] = hi[k].max(uv[k] + 1.0);
         }
     }
     let width = camera.width_px as usize;
     let (mut sum, mut su, mut sv) = (0.0, 0.0, 0.0);
     for row in lo[1].ceil() as usize..=hi[1].floor() as usize {
         for col in lo[0].ceil() as usize..=hi[0].floor() as usize {
+            let [x, y] = camera.normalized_from_pixel([col as f64, row as f64]);
+            let ray = Vector3::new(x, y, 1.0);
+            let on_plane = ray * (normal.dot(&centre) / normal.dot(&ray)) - centre;
+            if on_plane.norm() > reach_m {
+                continue;
+            }
             let i = row * width + col;
             let bg = f64::from(background[i]);
             let w = (f64::from(frame[i]) - bg) / (disc_grey - bg);
@@ -76,9 +91,18 @@ struct Errors {
     area: Vec<f64>,
 }
 
-fn measure(config: &RenderConfig, poses: usize, max_tilt_rad: f64, seed: u64) -> Errors {
+/// Renders `poses` random views of the conrod's discs `which` (indices) and
+/// measures every blob.
+fn measure(
+    config: &RenderConfig,
+    which: &[usize],
+    poses: usize,
+    max_tilt_rad: f64,
+    seed: u64,
+) -> Errors {
     let camera = true_camera();
-    let (b_t_o, points) = conrod();
+    let (b_t_o, all) = conrod();
+    let points: Vec<Point3<f64>> = which.iter().map(|&i| all[i]).collect();
     let mut renderer = Renderer::new(&camera, config).expect("valid");
     let mut rng = StdRng::seed_from_u64(seed);
     let (mut frame, mut background) = (
@@ -125,6 +149,8 @@ fn measure(config: &RenderConfig, poses: usize, max_tilt_rad: f64, seed: u64) ->
     errors
 }
 
+const ALL: [usize; 10] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9];
+
 fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt()
 }
@@ -135,21 +161,23 @@ fn max(v: &[f64]) -> f64 {
 
 #[test]
 fn blob_centroids_are_the_feature_projections_within_a_tenth_of_a_pixel() {
-    let e = measure(&quiet_config(), 100, 30f64.to_radians(), 41);
+    let e = measure(&quiet_config(), &ALL, 100, 30f64.to_radians(), 41);
     let (rms_px, max_px) = (rms(&e.to_projection), max(&e.to_projection));
     assert!(rms_px < 0.1, "RMS {rms_px} px, max {max_px} px");
 }
 
 #[test]
 fn blobs_are_the_exact_perspective_images_of_the_discs() {
-    // Steeper views than the tracker sees, to exercise the perspective.
-    let e = measure(&quiet_config(), 40, 60f64.to_radians(), 42);
+    // Steeper views than the tracker sees, to exercise the perspective; two
+    // far-apart discs so that neighbours cannot overlap in the image.
+    let e = measure(&quiet_config(), &[0, 7], 60, 60f64.to_radians(), 42);
     let (rms_px, max_px) = (rms(&e.to_ellipse), max(&e.to_ellipse));
     assert!(
         rms_px < 0.01 && max_px < 0.04,
         "RMS {rms_px} px, max {max_px} px"
     );
-    assert!(max(&e.area) < 0.01, "area error {}", max(&e.area));
+    // 4 x 4 sub-samples: about 0.4 % worst case (2 x 2 gives 0.85 %).
+    assert!(max(&e.area) < 0.006, "area error {}", max(&e.area));
 }
 
 #[test]
@@ -158,7 +186,7 @@ fn blur_does_not_move_the_centroids() {
         blur_sigma_px: 1.2,
         ..quiet_config()
     };
-    let e = measure(&blurred, 10, 30f64.to_radians(), 43);
+    let e = measure(&blurred, &ALL, 10, 30f64.to_radians(), 43);
     let max_px = max(&e.to_ellipse);
     // Blur only spreads the rim into the window margin; edge rounding remains.
     assert!(max_px < 0.05, "max {max_px} px");
