@@ -3,7 +3,7 @@
 use core::cell::Cell;
 use core::time::Duration;
 
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
@@ -199,9 +199,12 @@ impl<M: Message> Subscriber<M> {
         if self.has_samples()? {
             return Ok(true);
         }
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(|e| BusError::service(&self.service, e))?;
+        match self.listener.timed_wait(|_| {}, timeout) {
+            // A signal (the shutdown request) ends the wait early; the
+            // caller's loop looks at the shutdown flag.
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            Err(e) => return Err(BusError::service(&self.service, e)),
+        }
         self.has_samples()
     }
 

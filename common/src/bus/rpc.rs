@@ -6,7 +6,7 @@ use core::cell::Cell;
 use core::time::Duration;
 use std::time::Instant;
 
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 
@@ -107,9 +107,10 @@ where
                     timeout_ms: timeout.as_millis(),
                 });
             }
-            self.response_event
-                .timed_wait(|_| {}, left)
-                .map_err(|e| err(&e))?;
+            match self.response_event.timed_wait(|_| {}, left) {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(err(&e)),
+            }
         }
     }
 }
@@ -194,9 +195,10 @@ where
             .has_requests()
             .map_err(|e| BusError::service(&self.service, format!("{e:?}")))?;
         if !has {
-            self.request_event
-                .timed_wait(|_| {}, timeout)
-                .map_err(|e| BusError::service(&self.service, format!("{e:?}")))?;
+            match self.request_event.timed_wait(|_| {}, timeout) {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(BusError::service(&self.service, format!("{e:?}"))),
+            }
         }
         self.serve_pending(handler)
     }

@@ -7,7 +7,7 @@
 //! ```toml
 //! [model.tracker]
 //! threshold_policy = "robust_sigma"
-//! threshold_k_sigma = 4.0
+//! threshold_k_sigma = 3.0
 //! explicit_correspondence = [{ model_index = 0, u_px = 600.5, v_px = 210.0 }]
 //! ```
 
@@ -150,7 +150,7 @@ impl Default for TrackerConfig {
     fn default() -> Self {
         TrackerConfig {
             threshold_policy: ThresholdPolicy::RobustSigma,
-            threshold_k_sigma: 4.0,
+            threshold_k_sigma: 3.0,
             min_contrast_grey: 50.0,
             min_blob_area_px: 12.0,
             max_blob_area_px: 12_000.0,

@@ -134,10 +134,6 @@ impl Window {
     pub fn height(&self) -> usize {
         self.y1 - self.y0
     }
-
-    pub fn area(&self) -> usize {
-        self.width() * self.height()
-    }
 }
 
 #[cfg(test)]

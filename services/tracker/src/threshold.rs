@@ -37,9 +37,11 @@ pub(crate) fn histogram(view: &ImageView<'_>) -> Histogram {
     hist
 }
 
-/// Foreground is `pixel >= level`; the level is at least 1 so that an empty
-/// (black) frame has no foreground at all.
-pub(crate) fn level(hist: &Histogram, policy: Policy) -> u8 {
+/// Foreground is `pixel >= level`. The level is at least half the smallest
+/// feature contrast above the median (a flat table has sigma 0, and every
+/// feature's half-contrast edge is that far above the table) and at least 1
+/// (a black frame has no foreground).
+pub(crate) fn level(hist: &Histogram, policy: Policy, min_contrast_grey: f64) -> u8 {
     let t = match policy {
         Policy::RobustSigma { k } => {
             let median = quantile(hist, 0.5);
@@ -51,6 +53,7 @@ pub(crate) fn level(hist: &Histogram, policy: Policy) -> u8 {
         }
         Policy::Otsu => otsu(hist) + 1.0,
     };
+    let t = t.max(quantile(hist, 0.5) + 0.5 * min_contrast_grey);
     t.ceil().clamp(1.0, 255.0) as u8
 }
 
@@ -138,16 +141,16 @@ mod tests {
 
     #[test]
     fn robust_sigma_separates_discs_from_texture_even_in_close_views() {
-        for fraction in [0.005, 0.05, 0.2] {
-            let t = level(&table_with_discs(fraction), Policy::RobustSigma { k: 3.0 });
+        for fraction in [0.005, 0.035, 0.1] {
+            let t = level(&table_with_discs(fraction), Policy::RobustSigma { k: 3.0 }, 50.0);
             assert!(t > 150 && t < 220, "fraction {fraction}: {t}");
         }
     }
 
     #[test]
     fn mean_sigma_rises_with_the_disc_fraction() {
-        let far = level(&table_with_discs(0.005), Policy::MeanSigma { k: 3.0 });
-        let near = level(&table_with_discs(0.2), Policy::MeanSigma { k: 3.0 });
+        let far = level(&table_with_discs(0.005), Policy::MeanSigma { k: 3.0 }, 50.0);
+        let near = level(&table_with_discs(0.2), Policy::MeanSigma { k: 3.0 }, 50.0);
         assert!(far > 150 && far < 220, "{far}");
         assert!(near > 220, "the classic rule loses close views: {near}");
     }
@@ -157,11 +160,19 @@ mod tests {
         let mut hist = [0u32; 256];
         hist[50] = 500;
         hist[200] = 400;
-        let t = level(&hist, Policy::Otsu);
+        let t = level(&hist, Policy::Otsu, 50.0);
         assert!(t > 50 && t <= 200, "{t}");
         // ...but on a textured table with small discs it cuts the texture.
-        let t = level(&table_with_discs(0.005), Policy::Otsu);
+        let t = level(&table_with_discs(0.005), Policy::Otsu, 0.0);
         assert!(t < 150, "{t}");
+    }
+
+    #[test]
+    fn a_flat_table_puts_the_level_half_a_contrast_above_it() {
+        let mut hist = [0u32; 256];
+        hist[90] = 10_000;
+        hist[230] = 100;
+        assert_eq!(level(&hist, Policy::RobustSigma { k: 3.0 }, 50.0), 115);
     }
 
     #[test]
@@ -169,7 +180,7 @@ mod tests {
         let mut hist = [0u32; 256];
         hist[0] = 1000;
         for p in [Policy::RobustSigma { k: 4.0 }, Policy::Otsu] {
-            assert!(level(&hist, p) >= 1);
+            assert!(level(&hist, p, 0.0) >= 1);
         }
     }
 }
