@@ -176,11 +176,6 @@ impl Pipeline {
                 ));
             }
         }
-        if !self.processes.iter().any(|p| p.role == Role::Driver) {
-            return Err(
-                "the pipeline has no driver process left: nothing would end the run".into(),
-            );
-        }
         Ok(())
     }
 }

@@ -161,18 +161,19 @@ pub fn run(
                 }
             }
         }
-        let drivers_done = running
-            .iter()
-            .filter(|r| r.spec.role == Role::Driver)
-            .all(|r| r.exit.is_some_and(|e| e.success()));
-        if drivers_done {
+        let mut drivers = running.iter().filter(|r| r.spec.role == Role::Driver).peekable();
+        let has_drivers = drivers.peek().is_some();
+        if has_drivers && drivers.all(|r| r.exit.is_some_and(|e| e.success())) {
             return (Outcome::Completed, running);
         }
         if shutdown_requested() {
             return (Outcome::Interrupted, running);
         }
         if Instant::now() > deadline {
-            return (Outcome::TimedOut, running);
+            // Without a driver (e.g. `--without jog`) the run is meant to
+            // last until Ctrl-C or the timeout.
+            let outcome = if has_drivers { Outcome::TimedOut } else { Outcome::Completed };
+            return (outcome, running);
         }
         std::thread::sleep(SUPERVISE_PERIOD);
     }
