@@ -66,3 +66,87 @@ fn a_replaced_driver_that_fails_fails_the_run() {
     assert_eq!(status.code(), Some(1), "{err}");
     assert!(err.contains("`jog`"), "{err}");
 }
+
+/// The teach step leaves the reference image and features matched to the
+/// right model points; a user-supplied PNG with its joint configuration
+/// gives the same features.
+#[test]
+fn teach_step_tracks_the_reference_and_accepts_a_user_image() {
+    use common::config::Scenario;
+    use common::reference::{ReferenceCapture, ReferenceFeatures};
+    use common::robot::ArmModel;
+    use nalgebra::Point3;
+
+    let runs = scratch("runs-teach");
+    let scenario_path = config("conrod.toml");
+    let args = [
+        "teach",
+        "--scenario",
+        scenario_path.to_str().expect("utf8"),
+        "--runs-dir",
+        runs.to_str().expect("utf8"),
+    ];
+    let (status, out, err) = run_to_end("launcher", &args, Duration::from_secs(60));
+    assert!(status.success(), "teach failed:\n{out}\n{err}");
+    let dir = std::fs::read_dir(&runs)
+        .expect("runs")
+        .flatten()
+        .next()
+        .expect("run dir")
+        .path();
+    let reference =
+        ReferenceFeatures::load(&dir.join("reference_features.toml"), 10).expect("features");
+    assert_eq!(reference.features.len(), 10);
+    // Against the true projections at the capture configuration.
+    let s = Scenario::load(&scenario_path).expect("conrod");
+    let capture: ReferenceCapture =
+        common::config::load_toml(&dir.join("reference_capture.toml")).expect("capture");
+    let e_t_c = s.truth.e_t_c.to_isometry().expect("pose");
+    let c_t_o = ArmModel::crs_a465()
+        .camera_pose(&capture.q_rad, &e_t_c)
+        .inverse()
+        * s.truth.object_pose.to_isometry().expect("pose");
+    for f in &reference.features {
+        let p = s.truth.object_points_m[f.model_index as usize];
+        let uv = s
+            .truth
+            .camera
+            .project(&(c_t_o * Point3::from(p)))
+            .expect("in front");
+        let d = ((uv[0] - f.u_px).powi(2) + (uv[1] - f.v_px).powi(2)).sqrt();
+        assert!(
+            d < 0.5,
+            "reference feature {} is {d:.2} px from its true image",
+            f.model_index
+        );
+    }
+    // The same image supplied by the user, with the configuration it was taken at.
+    let png = dir.join("reference.png");
+    let q = capture.q_rad.map(|v| v.to_string()).join(",");
+    let runs2 = scratch("runs-teach-user");
+    let args = [
+        "teach",
+        "--scenario",
+        scenario_path.to_str().expect("utf8"),
+        "--runs-dir",
+        runs2.to_str().expect("utf8"),
+        "--reference",
+        png.to_str().expect("utf8"),
+        &format!("--reference-q={q}"),
+    ];
+    let (status, out, err) = run_to_end("launcher", &args, Duration::from_secs(60));
+    assert!(
+        status.success(),
+        "teach with a user image failed:\n{out}\n{err}"
+    );
+    assert!(out.contains("render-reference skipped"), "{out}");
+    let dir2 = std::fs::read_dir(&runs2)
+        .expect("runs")
+        .flatten()
+        .next()
+        .expect("run dir")
+        .path();
+    let again =
+        ReferenceFeatures::load(&dir2.join("reference_features.toml"), 10).expect("features");
+    assert_eq!(again.features, reference.features);
+}

@@ -13,7 +13,10 @@ use common::timing::now_ns;
 use nalgebra::{Isometry3, Translation3, Vector3};
 
 fn isometry(p: &common::msg::Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::from(Vector3::from(p.xyz_m)), rotation_from_zyx(p.zyx_rad))
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(p.xyz_m)),
+        rotation_from_zyx(p.zyx_rad),
+    )
 }
 
 /// Runs the pipeline on `scenario` and returns (estimates, features).
@@ -36,7 +39,11 @@ fn run_pipeline(tag: &str, scenario: &Scenario) -> (Vec<PoseEstimate>, Vec<Featu
     // Wait for the first estimate before moving.
     let start = now_ns();
     while poses.latest().expect("poses").is_none_or(|p| p.valid == 0) {
-        assert!(now_ns() - start < 30_000_000_000, "no valid pose estimate within 30 s; observer log:\n{}", observer.log_text());
+        assert!(
+            now_ns() - start < 30_000_000_000,
+            "no valid pose estimate within 30 s; observer log:\n{}",
+            observer.log_text()
+        );
         poses.wait(Duration::from_millis(100)).expect("wait");
     }
     let mut jog = Proc::spawn("jog", &common_args, &dir);
@@ -45,9 +52,17 @@ fn run_pipeline(tag: &str, scenario: &Scenario) -> (Vec<PoseEstimate>, Vec<Featu
         poses.wait(Duration::from_millis(50)).expect("wait");
         poses.drain(|p| estimates.push(*p)).expect("drain");
         features.drain(|f| tracked.push(*f)).expect("drain");
-        assert!(now_ns() - start < 120_000_000_000, "jog did not finish; log:\n{}", jog.log_text());
+        assert!(
+            now_ns() - start < 120_000_000_000,
+            "jog did not finish; log:\n{}",
+            jog.log_text()
+        );
     }
-    assert!(jog.wait(Duration::from_secs(1)).success(), "jog failed:\n{}", jog.log_text());
+    assert!(
+        jog.wait(Duration::from_secs(1)).success(),
+        "jog failed:\n{}",
+        jog.log_text()
+    );
     (estimates, tracked)
 }
 
@@ -55,7 +70,10 @@ fn run_pipeline(tag: &str, scenario: &Scenario) -> (Vec<PoseEstimate>, Vec<Featu
 fn errors(estimates: &[PoseEstimate], truth: &Isometry3<f64>, settle_s: f64) -> (f64, f64) {
     let t0 = estimates.first().expect("estimates").header.origin_ns;
     let (mut pos, mut ang) = (0.0f64, 0.0f64);
-    for e in estimates.iter().filter(|e| (e.header.origin_ns - t0) as f64 * 1e-9 > settle_s) {
+    for e in estimates
+        .iter()
+        .filter(|e| (e.header.origin_ns - t0) as f64 * 1e-9 > settle_s)
+    {
         let est = isometry(&e.b_t_o);
         pos = pos.max((est.translation.vector - truth.translation.vector).norm());
         ang = ang.max(est.rotation.angle_to(&truth.rotation));
@@ -75,11 +93,35 @@ fn vision_pipeline_tracks_the_truth_through_the_demo_motion_without_losing_frame
     let (estimates, features) = run_pipeline("vis", &scenario);
     assert!(estimates.len() > 300, "only {} estimates", estimates.len());
     let (pos, ang) = errors(&estimates, &truth, 3.0);
-    println!("calibrated: max bTo error after 3 s: {:.2} mm, {:.3} deg over {} estimates", pos * 1e3, ang.to_degrees(), estimates.len());
+    println!(
+        "calibrated: max bTo error after 3 s: {:.2} mm, {:.3} deg over {} estimates",
+        pos * 1e3,
+        ang.to_degrees(),
+        estimates.len()
+    );
     assert!(pos <= 0.005, "position error {pos} m");
-    assert!(ang <= 1f64.to_radians(), "angle error {} deg", ang.to_degrees());
+    assert!(
+        ang <= 1f64.to_radians(),
+        "angle error {} deg",
+        ang.to_degrees()
+    );
     let seqs: Vec<u64> = features.iter().map(|f| f.frame_seq).collect();
-    assert!(seqs.windows(2).all(|w| w[1] == w[0] + 1), "frames lost between camera and tracker: {seqs:?}");
-    let valid: usize = features.iter().map(|f| f.items[..f.count as usize].iter().filter(|i| i.valid != 0).count()).sum();
-    assert!(valid as f64 >= 0.99 * (10 * features.len()) as f64, "features lost: {valid} of {}", 10 * features.len());
+    assert!(
+        seqs.windows(2).all(|w| w[1] == w[0] + 1),
+        "frames lost between camera and tracker: {seqs:?}"
+    );
+    let valid: usize = features
+        .iter()
+        .map(|f| {
+            f.items[..f.count as usize]
+                .iter()
+                .filter(|i| i.valid != 0)
+                .count()
+        })
+        .sum();
+    assert!(
+        valid as f64 >= 0.99 * (10 * features.len()) as f64,
+        "features lost: {valid} of {}",
+        10 * features.len()
+    );
 }

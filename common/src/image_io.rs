@@ -35,18 +35,38 @@ pub fn read_grey_png(path: &Path) -> Result<GreyImage, String> {
         3 | 4 => data
             .chunks_exact(channels)
             // ITU-R BT.601 luma.
-            .map(|p| ((299 * p[0] as u32 + 587 * p[1] as u32 + 114 * p[2] as u32 + 500) / 1000) as u8)
+            .map(|p| {
+                ((299 * p[0] as u32 + 587 * p[1] as u32 + 114 * p[2] as u32 + 500) / 1000) as u8
+            })
             .collect(),
-        n => return Err(format!("{}: PNG with {n} channels, expected 1-4", path.display())),
+        n => {
+            return Err(format!(
+                "{}: PNG with {n} channels, expected 1-4",
+                path.display()
+            ));
+        }
     };
-    Ok(GreyImage { width_px: w, height_px: h, pixels })
+    Ok(GreyImage {
+        width_px: w,
+        height_px: h,
+        pixels,
+    })
 }
 
 /// Writes an 8-bit grey PNG.
-pub fn write_grey_png(path: &Path, width_px: u32, height_px: u32, pixels: &[u8]) -> Result<(), String> {
+pub fn write_grey_png(
+    path: &Path,
+    width_px: u32,
+    height_px: u32,
+    pixels: &[u8],
+) -> Result<(), String> {
     let what = |e: &dyn core::fmt::Display| format!("{}: cannot write PNG: {e}", path.display());
     if pixels.len() != width_px as usize * height_px as usize {
-        return Err(format!("{}: {} pixels for {width_px}x{height_px}", path.display(), pixels.len()));
+        return Err(format!(
+            "{}: {} pixels for {width_px}x{height_px}",
+            path.display(),
+            pixels.len()
+        ));
     }
     let file = File::create(path).map_err(|e| what(&e))?;
     let mut encoder = png::Encoder::new(BufWriter::new(file), width_px, height_px);

@@ -52,7 +52,11 @@ impl ReferenceFeatures {
     pub fn load(path: &Path, model_points: usize) -> Result<Self, ConfigError> {
         let r: ReferenceFeatures = load_toml(path)?;
         if r.features.is_empty() || r.features.len() > MAX_FEATURES {
-            return Err(ConfigError::new(path, "features", format!("{} features, expected 1..={MAX_FEATURES}", r.features.len())));
+            return Err(ConfigError::new(
+                path,
+                "features",
+                format!("{} features, expected 1..={MAX_FEATURES}", r.features.len()),
+            ));
         }
         let mut seen = vec![false; model_points];
         for (i, f) in r.features.iter().enumerate() {
@@ -62,7 +66,9 @@ impl ReferenceFeatures {
                 return Err(ConfigError::new(
                     path,
                     &format!("{key}.model_index"),
-                    format!("{idx} is out of range or repeated, expected unique indices below {model_points}"),
+                    format!(
+                        "{idx} is out of range or repeated, expected unique indices below {model_points}"
+                    ),
                 ));
             }
             seen[idx] = true;
@@ -71,7 +77,10 @@ impl ReferenceFeatures {
                 return Err(ConfigError::new(
                     path,
                     &key,
-                    format!("({}, {}) px is outside the {}x{} image", f.u_px, f.v_px, r.width_px, r.height_px),
+                    format!(
+                        "({}, {}) px is outside the {}x{} image",
+                        f.u_px, f.v_px, r.width_px, r.height_px
+                    ),
                 ));
             }
         }
@@ -81,7 +90,8 @@ impl ReferenceFeatures {
     pub fn save(&self, path: &Path) -> Result<(), String> {
         let text = toml::to_string(self).map_err(|e| format!("{}: {e}", path.display()))?;
         let header = "# Reference features of the teach step: what the tracker found in the\n# reference image, by object model point. Read by the controller.\n";
-        std::fs::write(path, format!("{header}{text}")).map_err(|e| format!("{}: {e}", path.display()))
+        std::fs::write(path, format!("{header}{text}"))
+            .map_err(|e| format!("{}: {e}", path.display()))
     }
 }
 
@@ -95,8 +105,16 @@ mod tests {
             width_px: 1024,
             height_px: 768,
             features: vec![
-                ReferenceFeature { model_index: 0, u_px: 500.25, v_px: 300.5 },
-                ReferenceFeature { model_index: 3, u_px: 10.0, v_px: 700.0 },
+                ReferenceFeature {
+                    model_index: 0,
+                    u_px: 500.25,
+                    v_px: 300.5,
+                },
+                ReferenceFeature {
+                    model_index: 3,
+                    u_px: 10.0,
+                    v_px: 700.0,
+                },
             ],
         }
     }
@@ -113,6 +131,9 @@ mod tests {
         let mut off = sample();
         off.features[0].u_px = 1024.0;
         off.save(&path).expect("save");
-        assert_eq!(ReferenceFeatures::load(&path, 10).expect_err("outside").key, "features[0]");
+        assert_eq!(
+            ReferenceFeatures::load(&path, 10).expect_err("outside").key,
+            "features[0]"
+        );
     }
 }

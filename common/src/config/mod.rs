@@ -14,7 +14,7 @@ use nalgebra::Isometry3;
 pub use observer::ObserverConfig;
 pub use render::RenderConfig;
 pub use schema::*;
-pub use tracker::TrackerConfig;
+pub use tracker::{ExplicitCorrespondence, PredictionSource, ThresholdPolicy, TrackerConfig};
 
 use crate::geometry::pose_from_spec;
 

@@ -127,14 +127,18 @@ pub struct TrackerConfig {
     pub velocity_gain: f64,
     pub prediction: PredictionSource,
     /// Largest distance, px, of a detection from its fitted model prediction
-    /// in the correspondence; farther points are left unmatched.
+    /// in the correspondence (farther points are left unmatched); raised to
+    /// 2 * max_residual_fraction * the pattern's spread in close views.
     pub correspondence_gate_px: f64,
     /// The second-best assignment (or the best one of another pattern pose
     /// hypothesis) must cost at least this many times the best one, and a
     /// re-acquired blob must be this many times closer than the next one.
     pub ambiguity_ratio: f64,
-    /// Largest RMS residual of the matched points after the similarity fit, px.
-    pub max_residual_px: f64,
+    /// Largest RMS residual of the matched points after the similarity fit,
+    /// as a fraction of the fitted pattern's RMS spread: the rough pose's
+    /// perspective error grows with the pattern's image size (conrod: ~4 %
+    /// in the bird's-eye view, ~6 % at the goal), a wrong match is ~30 %.
+    pub max_residual_fraction: f64,
     /// Search range of the pattern rotation about the optical axis between the
     /// rough model projection and the image (thesis 6.9: ~45 deg off).
     pub max_rotation_deg: f64,
@@ -168,7 +172,7 @@ impl Default for TrackerConfig {
             prediction: PredictionSource::Velocity,
             correspondence_gate_px: 25.0,
             ambiguity_ratio: 2.0,
-            max_residual_px: 8.0,
+            max_residual_fraction: 0.1,
             max_rotation_deg: 60.0,
             max_scale_ratio: 1.5,
             min_features: 4,
@@ -181,98 +185,58 @@ impl TrackerConfig {
     /// Range checks; `key` is the table's dotted path for error messages.
     pub fn validate(&self, file: &Path, key: &str) -> Result<(), ConfigError> {
         let c = Checker::new(file);
-        let k = |field: &str| format!("{key}.{field}");
-        c.range(
-            &k("threshold_k_sigma"),
-            self.threshold_k_sigma,
-            0.0,
-            20.0,
-            false,
-        )?;
-        c.range(
-            &k("min_contrast_grey"),
-            self.min_contrast_grey,
-            1.0,
-            255.0,
-            false,
-        )?;
-        c.range(
-            &k("min_blob_area_px"),
+        // [lo, hi], or (lo, hi] with `open`.
+        let closed =
+            |f: &str, v: f64, lo: f64, hi: f64| c.range(&format!("{key}.{f}"), v, lo, hi, false);
+        let open =
+            |f: &str, v: f64, lo: f64, hi: f64| c.range(&format!("{key}.{f}"), v, lo, hi, true);
+        closed("threshold_k_sigma", self.threshold_k_sigma, 0.0, 20.0)?;
+        closed("min_contrast_grey", self.min_contrast_grey, 1.0, 255.0)?;
+        closed("min_blob_area_px", self.min_blob_area_px, 1.0, 1e6)?;
+        closed(
+            "max_blob_area_px",
+            self.max_blob_area_px,
             self.min_blob_area_px,
-            1.0,
             1e6,
-            false,
         )?;
-        let (lo, hi) = (self.min_blob_area_px, 1e6);
-        c.range(&k("max_blob_area_px"), self.max_blob_area_px, lo, hi, false)?;
-        c.range(&k("min_fill_ratio"), self.min_fill_ratio, 0.0, 1.0, false)?;
-        c.range(
-            &k("max_aspect_ratio"),
-            self.max_aspect_ratio,
-            1.0,
-            100.0,
-            false,
+        closed("min_fill_ratio", self.min_fill_ratio, 0.0, 1.0)?;
+        closed("max_aspect_ratio", self.max_aspect_ratio, 1.0, 100.0)?;
+        open("max_edge_width_px", self.max_edge_width_px, 0.0, 50.0)?;
+        closed("centroid_rim_px", self.centroid_rim_px, 0.5, 20.0)?;
+        closed("window_margin", self.window_margin, 1.0, 20.0)?;
+        closed("min_window_px", self.min_window_px, 4.0, 1024.0)?;
+        closed(
+            "max_window_px",
+            self.max_window_px,
+            self.min_window_px,
+            2048.0,
         )?;
-        c.range(
-            &k("max_edge_width_px"),
-            self.max_edge_width_px,
-            0.0,
-            50.0,
-            true,
-        )?;
-        c.range(
-            &k("centroid_rim_px"),
-            self.centroid_rim_px,
-            0.5,
-            20.0,
-            false,
-        )?;
-        c.range(&k("window_margin"), self.window_margin, 1.0, 20.0, false)?;
-        c.range(&k("min_window_px"), self.min_window_px, 4.0, 1024.0, false)?;
-        let lo = self.min_window_px;
-        c.range(&k("max_window_px"), self.max_window_px, lo, 2048.0, false)?;
-        c.range(&k("search_growth"), self.search_growth, 1.0, 10.0, false)?;
-        c.range(
-            &k("max_frames_lost"),
+        closed("search_growth", self.search_growth, 1.0, 10.0)?;
+        closed(
+            "max_frames_lost",
             f64::from(self.max_frames_lost),
             0.0,
             1000.0,
-            false,
         )?;
-        c.range(&k("max_area_ratio"), self.max_area_ratio, 1.0, 100.0, false)?;
-        c.range(&k("velocity_gain"), self.velocity_gain, 0.0, 1.0, false)?;
-        let gate = self.correspondence_gate_px;
-        c.range(&k("correspondence_gate_px"), gate, 0.0, 2048.0, true)?;
-        c.range(
-            &k("ambiguity_ratio"),
-            self.ambiguity_ratio,
-            1.0,
-            1000.0,
-            false,
-        )?;
-        c.range(
-            &k("max_residual_px"),
-            self.max_residual_px,
+        closed("max_area_ratio", self.max_area_ratio, 1.0, 100.0)?;
+        closed("velocity_gain", self.velocity_gain, 0.0, 1.0)?;
+        open(
+            "correspondence_gate_px",
+            self.correspondence_gate_px,
             0.0,
             2048.0,
-            true,
         )?;
-        c.range(
-            &k("max_rotation_deg"),
-            self.max_rotation_deg,
+        closed("ambiguity_ratio", self.ambiguity_ratio, 1.0, 1000.0)?;
+        open(
+            "max_residual_fraction",
+            self.max_residual_fraction,
             0.0,
-            180.0,
-            false,
-        )?;
-        c.range(
-            &k("max_scale_ratio"),
-            self.max_scale_ratio,
             1.0,
-            10.0,
-            false,
         )?;
+        closed("max_rotation_deg", self.max_rotation_deg, 0.0, 180.0)?;
+        closed("max_scale_ratio", self.max_scale_ratio, 1.0, 10.0)?;
         let n = self.min_features as f64;
-        c.range(&k("min_features"), n, 1.0, MAX_FEATURES as f64, false)?;
+        closed("min_features", n, 1.0, MAX_FEATURES as f64)?;
         self.validate_explicit(&c, key)
     }
 
@@ -315,6 +279,41 @@ mod tests {
         let w: Wrapper = parse_toml(file, text)?;
         w.tracker.validate(file, "model.tracker")?;
         Ok(w.tracker)
+    }
+
+    /// The [model.tracker] table recommended for the scenario files (the
+    /// defaults, spelled out).
+    const SNIPPET: &str = "\
+[tracker]
+threshold_policy = \"robust_sigma\"
+threshold_k_sigma = 3.0
+min_contrast_grey = 50.0
+min_blob_area_px = 12.0
+max_blob_area_px = 12000.0
+min_fill_ratio = 0.8
+max_aspect_ratio = 3.0
+max_edge_width_px = 3.0
+centroid_rim_px = 2.5
+window_margin = 2.0
+min_window_px = 24.0
+max_window_px = 240.0
+search_growth = 2.0
+max_frames_lost = 3
+max_area_ratio = 2.0
+velocity_gain = 0.7
+prediction = \"velocity\"
+correspondence_gate_px = 25.0
+ambiguity_ratio = 2.0
+max_residual_fraction = 0.1
+max_rotation_deg = 60.0
+max_scale_ratio = 1.5
+min_features = 4
+explicit_correspondence = []
+";
+
+    #[test]
+    fn recommended_snippet_is_the_default() {
+        assert_eq!(parse(SNIPPET).expect("snippet"), TrackerConfig::default());
     }
 
     #[test]

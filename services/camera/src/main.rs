@@ -53,7 +53,11 @@ fn world(scenario: &Scenario) -> World {
         arm: ArmModel::crs_a465(),
         true_e_t_c: truth.e_t_c.to_isometry().unwrap_or_else(|e| fail(e)),
         true_b_t_o: truth.object_pose.to_isometry().unwrap_or_else(|e| fail(e)),
-        points: truth.object_points_m.iter().map(|p| Point3::from(*p)).collect(),
+        points: truth
+            .object_points_m
+            .iter()
+            .map(|p| Point3::from(*p))
+            .collect(),
         renderer: Renderer::new(&truth.camera, &truth.render).unwrap_or_else(|e| fail(e)),
     }
 }
@@ -72,7 +76,11 @@ fn main() {
 /// Renders the reference view: the camera at oTc of `[teach]` relative to the
 /// TRUE object, through the IK solution nearest the start configuration.
 fn teach(scenario: &Scenario, w: &mut World, dir: &Path) {
-    let o_t_c = scenario.teach.camera_in_object.to_isometry().unwrap_or_else(|e| fatal("camera", e));
+    let o_t_c = scenario
+        .teach
+        .camera_in_object
+        .to_isometry()
+        .unwrap_or_else(|e| fatal("camera", e));
     let b_t_e = w.true_b_t_o * o_t_c * w.true_e_t_c.inverse();
     let start = scenario.robot.q_start_rad;
     let distance = |q: &Joints| (0..6).map(|j| (q[j] - start[j]).abs()).fold(0.0, f64::max);
@@ -92,13 +100,18 @@ fn teach(scenario: &Scenario, w: &mut World, dir: &Path) {
         .render(&b_t_c, &w.true_b_t_o, &w.points, &mut pixels)
         .unwrap_or_else(|e| fatal("camera", e));
     if let Err(e) = std::fs::create_dir_all(dir) {
-        fatal("camera", format!("teach: cannot create {}: {e}", dir.display()));
+        fatal(
+            "camera",
+            format!("teach: cannot create {}: {e}", dir.display()),
+        );
     }
     let image = dir.join(REFERENCE_IMAGE_FILE);
     write_grey_png(&image, width, height, &pixels).unwrap_or_else(|e| fatal("camera", e));
-    let capture = toml::to_string(&ReferenceCapture { q_rad: q }).unwrap_or_else(|e| fatal("camera", e));
+    let capture =
+        toml::to_string(&ReferenceCapture { q_rad: q }).unwrap_or_else(|e| fatal("camera", e));
     let capture_path = dir.join(REFERENCE_CAPTURE_FILE);
-    std::fs::write(&capture_path, capture).unwrap_or_else(|e| fatal("camera", format!("{}: {e}", capture_path.display())));
+    std::fs::write(&capture_path, capture)
+        .unwrap_or_else(|e| fatal("camera", format!("{}: {e}", capture_path.display())));
     println!(
         "camera: reference image {} at q = {q:.4?} ({} of {} features visible)",
         image.display(),
@@ -118,9 +131,14 @@ fn stream(args: &Args, scenario: &Scenario, w: &mut World) {
     let frames = bus.publisher::<ImageFrame>().unwrap_or_else(|e| fail(&e));
     let rate_hz = scenario.truth.render.frame_rate_hz;
     let mut clock = FrameClock::new(rate_hz, now_ns());
-    let mut status = bus.status_reporter(clock.period_ns()).unwrap_or_else(|e| fail(&e));
+    let mut status = bus
+        .status_reporter(clock.period_ns())
+        .unwrap_or_else(|e| fail(&e));
     let mut history = ExposureInterpolator::new();
-    let (width, height) = (scenario.truth.camera.width_px, scenario.truth.camera.height_px);
+    let (width, height) = (
+        scenario.truth.camera.width_px,
+        scenario.truth.camera.height_px,
+    );
     status.set_state(process_state::RUNNING);
     let _ = status.publish_now();
     tracing::info!(rate_hz, "camera running on {}", frames.service());

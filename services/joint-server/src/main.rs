@@ -22,7 +22,10 @@ const TRUTH_RATE_HZ: f64 = 100.0;
 
 fn pose_msg(t: &nalgebra::Isometry3<f64>) -> Pose {
     let v = t.translation.vector;
-    Pose { xyz_m: [v.x, v.y, v.z], zyx_rad: zyx_from_rotation(t.rotation) }
+    Pose {
+        xyz_m: [v.x, v.y, v.z],
+        zyx_rad: zyx_from_rotation(t.rotation),
+    }
 }
 
 /// The 1 kHz joint server with a simulated CRS A465.
@@ -84,12 +87,24 @@ fn main() {
     let commands = bus
         .subscriber::<JointCommand>()
         .unwrap_or_else(|e| fatal("joint-server", e));
-    let truth_pub = bus.publisher::<SimTruth>().unwrap_or_else(|e| fatal("joint-server", e));
+    let truth_pub = bus
+        .publisher::<SimTruth>()
+        .unwrap_or_else(|e| fatal("joint-server", e));
     // Validation guarantees these parse.
-    let true_e_t_c = scenario.truth.e_t_c.to_isometry().unwrap_or_else(|e| fatal("joint-server", e));
-    let true_b_t_o = scenario.truth.object_pose.to_isometry().unwrap_or_else(|e| fatal("joint-server", e));
+    let true_e_t_c = scenario
+        .truth
+        .e_t_c
+        .to_isometry()
+        .unwrap_or_else(|e| fatal("joint-server", e));
+    let true_b_t_o = scenario
+        .truth
+        .object_pose
+        .to_isometry()
+        .unwrap_or_else(|e| fatal("joint-server", e));
     let arm = ArmModel::crs_a465();
-    let truth_every = (scenario.joint_server.rate_hz / TRUTH_RATE_HZ).round().max(1.0) as u64;
+    let truth_every = (scenario.joint_server.rate_hz / TRUTH_RATE_HZ)
+        .round()
+        .max(1.0) as u64;
     let period_ns = (1e9 / scenario.joint_server.rate_hz).round() as u64;
     let mut status = bus
         .status_reporter(period_ns)
@@ -201,7 +216,7 @@ fn main() {
         if let Err(e) = published {
             status.record_error(&e.to_string());
         }
-        if status.cycles() % truth_every == 0 {
+        if status.cycles().is_multiple_of(truth_every) {
             // The simulated world is the sim side's to publish; controllers never read it.
             let b_t_c = arm.camera_pose(&q, &true_e_t_c);
             let published = truth_pub.publish_with(0, |t| {

@@ -9,7 +9,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use clap::{Parser, ValueEnum};
-use common::bus::{Bus, Message, SHUTDOWN_POLL, Subscriber, install_shutdown_handler, shutdown_requested};
+use common::bus::{
+    Bus, Message, SHUTDOWN_POLL, Subscriber, install_shutdown_handler, shutdown_requested,
+};
 use common::cli::{fatal, init_logging};
 use common::msg::{Features, ImageFrame, JointCommand, JointState, PoseEstimate, joint_status};
 use common::timing::now_ns;
@@ -63,7 +65,11 @@ trait Extra {
 }
 impl Extra for JointState {
     fn loop_lateness_ns(&self) -> Option<(u64, u64, bool)> {
-        Some((self.loop_lateness_ns, self.overruns, self.status_flags & joint_status::REALTIME != 0))
+        Some((
+            self.loop_lateness_ns,
+            self.overruns,
+            self.status_flags & joint_status::REALTIME != 0,
+        ))
     }
 }
 impl Extra for JointCommand {}
@@ -75,7 +81,10 @@ fn main() {
     init_logging();
     let args = Args::parse();
     if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
-        eprintln!("latency: --duration-s {}: expected seconds > 0", args.duration_s);
+        eprintln!(
+            "latency: --duration-s {}: expected seconds > 0",
+            args.duration_s
+        );
         std::process::exit(2);
     }
     if let Err(e) = install_shutdown_handler() {
@@ -87,7 +96,10 @@ fn main() {
         spawn_joint_server(&ns, scenario)
     });
     if let Some(priority) = args.realtime {
-        println!("subscriber real-time setup: {}", common::timing::try_enable_realtime(priority));
+        println!(
+            "subscriber real-time setup: {}",
+            common::timing::try_enable_realtime(priority)
+        );
     }
     let bus = Bus::open(&ns, "latency").unwrap_or_else(|e| fatal("latency", e));
     match args.topic {
@@ -106,18 +118,26 @@ fn measure<M: Message + Extra>(bus: &Bus, args: &Args, server: &mut Option<Child
     while !sub.wait(SHUTDOWN_POLL).unwrap_or(false) {
         if shutdown_requested() || now_ns() - start_wait > 20_000_000_000 {
             stop(server);
-            fatal("latency", format!("nothing on {} within 20 s", sub.service()));
+            fatal(
+                "latency",
+                format!("nothing on {} within 20 s", sub.service()),
+            );
         }
     }
     let _ = sub.drain(|_| {});
     println!("measuring {} for {} s ...", sub.service(), args.duration_s);
 
-    let (mut one_way, mut age, mut lateness) = (Series::default(), Series::default(), Series::default());
+    let (mut one_way, mut age, mut lateness) =
+        (Series::default(), Series::default(), Series::default());
     let mut gaps = GapCounter::default();
     let (mut first_overruns, mut last_overruns, mut realtime) = (None, 0, false);
     let end = now_ns() + (args.duration_s * 1e9) as u64;
     while now_ns() < end && !shutdown_requested() {
-        if !args.busy_poll && !sub.wait(SHUTDOWN_POLL).unwrap_or_else(|e| fatal("latency", e)) {
+        if !args.busy_poll
+            && !sub
+                .wait(SHUTDOWN_POLL)
+                .unwrap_or_else(|e| fatal("latency", e))
+        {
             continue;
         }
         sub.drain(|m| {
@@ -140,7 +160,10 @@ fn measure<M: Message + Extra>(bus: &Bus, args: &Args, server: &mut Option<Child
     stop(server);
 
     println!("{}", header());
-    println!("{}", row(&format!("{} one-way", M::TOPIC), &one_way.summary()));
+    println!(
+        "{}",
+        row(&format!("{} one-way", M::TOPIC), &one_way.summary())
+    );
     let age = age.summary();
     if age.count > 0 {
         println!("{}", row("exposure -> receipt", &age));
@@ -149,10 +172,16 @@ fn measure<M: Message + Extra>(bus: &Bus, args: &Args, server: &mut Option<Child
     if lateness.count > 0 {
         println!("{}", row("joint loop wake-up lateness", &lateness));
     }
-    print!("messages received {}, lost (seq gaps) {}, publisher restarts {}", gaps.received, gaps.missing, gaps.restarts);
+    print!(
+        "messages received {}, lost (seq gaps) {}, publisher restarts {}",
+        gaps.received, gaps.missing, gaps.restarts
+    );
     if lateness.count > 0 {
         let overruns = last_overruns - first_overruns.unwrap_or(last_overruns);
-        print!(", loop overruns {overruns}, joint server SCHED_FIFO: {}", if realtime { "yes" } else { "no" });
+        print!(
+            ", loop overruns {overruns}, joint server SCHED_FIFO: {}",
+            if realtime { "yes" } else { "no" }
+        );
     }
     println!();
 }
@@ -162,7 +191,12 @@ fn spawn_joint_server(ns: &str, scenario: &PathBuf) -> Child {
         .ok()
         .and_then(|p| p.parent().map(|d| d.join("joint-server")))
         .filter(|p| p.is_file())
-        .unwrap_or_else(|| fatal("latency", "joint-server binary not found next to latency: build the workspace first"));
+        .unwrap_or_else(|| {
+            fatal(
+                "latency",
+                "joint-server binary not found next to latency: build the workspace first",
+            )
+        });
     let child = Command::new(exe)
         .args(["--ns", ns, "--scenario"])
         .arg(scenario)

@@ -27,28 +27,28 @@ struct Args {
     #[command(subcommand)]
     command: Option<Mode>,
     /// Scenario file.
-    #[arg(long, default_value = "config/conrod.toml")]
+    #[arg(long, default_value = "config/conrod.toml", global = true)]
     scenario: PathBuf,
     /// Pipeline file: the processes to start, in order.
-    #[arg(long, default_value = "config/pipeline.toml")]
+    #[arg(long, default_value = "config/pipeline.toml", global = true)]
     pipeline: PathBuf,
     /// Namespace of the run's topics (default: a fresh one per run).
-    #[arg(long)]
+    #[arg(long, global = true)]
     ns: Option<String>,
     /// Directory that receives the run directory.
-    #[arg(long, default_value = "runs")]
+    #[arg(long, default_value = "runs", global = true)]
     runs_dir: PathBuf,
     /// Run BINARY in place of the pipeline's process NAME (a workspace binary
     /// name such as `ibvs`, or a path to your own executable). Repeatable.
-    #[arg(long = "replace", value_name = "NAME=BINARY", value_parser = parse_replacement)]
+    #[arg(long = "replace", value_name = "NAME=BINARY", value_parser = parse_replacement, global = true)]
     replace: Vec<(String, String)>,
     /// Do not start the pipeline's process NAME (e.g. to run it yourself,
     /// with the printed namespace). Repeatable.
-    #[arg(long = "without", value_name = "NAME")]
+    #[arg(long = "without", value_name = "NAME", global = true)]
     without: Vec<String>,
     /// Stop the run (as failed) after this many seconds instead of the
     /// pipeline's `run.timeout_s`.
-    #[arg(long)]
+    #[arg(long, global = true)]
     timeout_s: Option<f64>,
     /// Teach with this reference image (PNG, any colour type) instead of
     /// rendering one from the scenario's `[teach]` pose.
@@ -57,10 +57,16 @@ struct Args {
     /// Joint configuration the `--reference` image was taken at (six
     /// comma-separated angles, rad): lets the tracker match the features to
     /// the model through the rough object pose.
-    #[arg(long, value_name = "Q", value_delimiter = ',', allow_negative_numbers = true, global = true)]
+    #[arg(
+        long,
+        value_name = "Q",
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        global = true
+    )]
     reference_q: Option<Vec<f64>>,
     /// Print the resolved process list and exit.
-    #[arg(long)]
+    #[arg(long, global = true)]
     dry_run: bool,
 }
 
@@ -116,26 +122,37 @@ fn main() {
         Some(v) => match v.as_slice().try_into() {
             Ok(q) => Some(q),
             Err(_) => {
-                eprintln!("run.sh: --reference-q: {} values, expected six angles in rad", v.len());
+                eprintln!(
+                    "run.sh: --reference-q: {} values, expected six angles in rad",
+                    v.len()
+                );
                 std::process::exit(2);
             }
         },
     };
-    if let Some(png) = &args.reference {
-        if !png.is_file() {
-            eprintln!("run.sh: --reference {}: no such file, expected a PNG image", png.display());
-            std::process::exit(2);
-        }
+    if let Some(png) = args.reference.as_ref().filter(|p| !p.is_file()) {
+        eprintln!(
+            "run.sh: --reference {}: no such file, expected a PNG image",
+            png.display()
+        );
+        std::process::exit(2);
     }
     let mode = args.command.unwrap_or(Mode::Run);
     if args.reference.is_some() && mode == Mode::Run && !pipeline.run.teach_first {
-        eprintln!("run.sh: --reference: this pipeline runs no teach step; use `./run.sh teach --reference PNG`");
+        eprintln!(
+            "run.sh: --reference: this pipeline runs no teach step; use `./run.sh teach --reference PNG`"
+        );
         std::process::exit(2);
     }
 
     if args.dry_run {
         for t in &pipeline.teach {
-            println!("teach {}: {} {}", t.name, pipeline::executable(&t.binary, &bin_dir).display(), pipeline::expand_args(&t.args, &t.name, &ctx).join(" "));
+            println!(
+                "teach {}: {} {}",
+                t.name,
+                pipeline::executable(&t.binary, &bin_dir).display(),
+                pipeline::expand_args(&t.args, &t.name, &ctx).join(" ")
+            );
         }
         for p in &pipeline.processes {
             println!(
@@ -156,14 +173,22 @@ fn main() {
     println!("namespace:     {ns}");
 
     if mode == Mode::Teach || pipeline.run.teach_first {
-        let user = args.reference.as_deref().map(|image| teach::UserReference { image, capture_q_rad: reference_q });
+        let user = args.reference.as_deref().map(|image| teach::UserReference {
+            image,
+            capture_q_rad: reference_q,
+        });
         let timeout = Duration::from_secs_f64(pipeline.run.teach_timeout_s);
         if let Err(e) = teach::run_teach(&pipeline.teach, &ctx, &bin_dir, timeout, user.as_ref()) {
             eprintln!("run.sh: {e}");
             std::process::exit(1);
         }
         if mode == Mode::Teach {
-            println!("teach completed: {}", run_dir.join(common::reference::REFERENCE_FEATURES_FILE).display());
+            println!(
+                "teach completed: {}",
+                run_dir
+                    .join(common::reference::REFERENCE_FEATURES_FILE)
+                    .display()
+            );
             return;
         }
     }

@@ -164,7 +164,9 @@ impl Pipeline {
             } else if let Some(t) = self.teach.iter_mut().find(|t| &t.name == name) {
                 t.binary = binary.clone();
             } else {
-                return Err(format!("--replace {name}=...: no process `{name}` in the pipeline, expected one of {names}"));
+                return Err(format!(
+                    "--replace {name}=...: no process `{name}` in the pipeline, expected one of {names}"
+                ));
             }
         }
         for name in without {

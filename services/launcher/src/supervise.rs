@@ -39,7 +39,13 @@ pub enum Outcome {
 /// Starts `exe` with its output in `log`, in its own process group (the
 /// terminal's Ctrl-C reaches only the launcher, which then stops the
 /// processes in a safe order).
-pub fn spawn_logged(name: &str, exe: &Path, args: &[String], log: &Path, ctx: &RunContext) -> Result<Child, String> {
+pub fn spawn_logged(
+    name: &str,
+    exe: &Path,
+    args: &[String],
+    log: &Path,
+    ctx: &RunContext,
+) -> Result<Child, String> {
     if !exe.is_file() {
         return Err(format!(
             "process `{name}`: binary {} not found (is it built? ./run.sh builds the workspace)",
@@ -68,7 +74,13 @@ pub fn spawn_logged(name: &str, exe: &Path, args: &[String], log: &Path, ctx: &R
 
 fn spawn(spec: &ProcessSpec, ctx: &RunContext, bin_dir: &Path) -> Result<Running, String> {
     let log = ctx.run_dir.join(format!("{}.log", spec.name));
-    let child = spawn_logged(&spec.name, &spec.executable(bin_dir), &spec.expanded_args(ctx), &log, ctx)?;
+    let child = spawn_logged(
+        &spec.name,
+        &spec.executable(bin_dir),
+        &spec.expanded_args(ctx),
+        &log,
+        ctx,
+    )?;
     Ok(Running {
         spec: spec.clone(),
         child,
@@ -161,7 +173,10 @@ pub fn run(
                 }
             }
         }
-        let mut drivers = running.iter().filter(|r| r.spec.role == Role::Driver).peekable();
+        let mut drivers = running
+            .iter()
+            .filter(|r| r.spec.role == Role::Driver)
+            .peekable();
         let has_drivers = drivers.peek().is_some();
         if has_drivers && drivers.all(|r| r.exit.is_some_and(|e| e.success())) {
             return (Outcome::Completed, running);
@@ -172,7 +187,11 @@ pub fn run(
         if Instant::now() > deadline {
             // Without a driver (e.g. `--without jog`) the run is meant to
             // last until Ctrl-C or the timeout.
-            let outcome = if has_drivers { Outcome::TimedOut } else { Outcome::Completed };
+            let outcome = if has_drivers {
+                Outcome::TimedOut
+            } else {
+                Outcome::Completed
+            };
             return (outcome, running);
         }
         std::thread::sleep(SUPERVISE_PERIOD);

@@ -5,8 +5,10 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use common::bus::shutdown_requested;
-use common::reference::{REFERENCE_CAPTURE_FILE, REFERENCE_FEATURES_FILE, REFERENCE_IMAGE_FILE, ReferenceCapture};
 use common::msg::Joints;
+use common::reference::{
+    REFERENCE_CAPTURE_FILE, REFERENCE_FEATURES_FILE, REFERENCE_IMAGE_FILE, ReferenceCapture,
+};
 
 use crate::pipeline::{RunContext, TeachStep, executable, expand_args};
 use crate::supervise::{spawn_logged, tail};
@@ -20,16 +22,29 @@ pub struct UserReference<'a> {
 }
 
 /// Runs the teach steps in order; each must exit 0 within `timeout`.
-pub fn run_teach(steps: &[TeachStep], ctx: &RunContext, bin_dir: &Path, timeout: Duration, user: Option<&UserReference>) -> Result<(), String> {
+pub fn run_teach(
+    steps: &[TeachStep],
+    ctx: &RunContext,
+    bin_dir: &Path,
+    timeout: Duration,
+    user: Option<&UserReference>,
+) -> Result<(), String> {
     if steps.is_empty() {
         return Err("the pipeline has no [[teach]] steps".into());
     }
     if let Some(user) = user {
         let target = ctx.run_dir.join(REFERENCE_IMAGE_FILE);
-        std::fs::copy(user.image, &target).map_err(|e| format!("--reference {}: cannot copy it into the run directory: {e}", user.image.display()))?;
+        std::fs::copy(user.image, &target).map_err(|e| {
+            format!(
+                "--reference {}: cannot copy it into the run directory: {e}",
+                user.image.display()
+            )
+        })?;
         if let Some(q) = user.capture_q_rad {
-            let text = toml::to_string(&ReferenceCapture { q_rad: q }).map_err(|e| e.to_string())?;
-            std::fs::write(ctx.run_dir.join(REFERENCE_CAPTURE_FILE), text).map_err(|e| format!("cannot write {REFERENCE_CAPTURE_FILE}: {e}"))?;
+            let text =
+                toml::to_string(&ReferenceCapture { q_rad: q }).map_err(|e| e.to_string())?;
+            std::fs::write(ctx.run_dir.join(REFERENCE_CAPTURE_FILE), text)
+                .map_err(|e| format!("cannot write {REFERENCE_CAPTURE_FILE}: {e}"))?;
         }
     }
     for step in steps {
@@ -38,7 +53,13 @@ pub fn run_teach(steps: &[TeachStep], ctx: &RunContext, bin_dir: &Path, timeout:
             continue;
         }
         let log = ctx.run_dir.join(format!("teach-{}.log", step.name));
-        let mut child = spawn_logged(&step.name, &executable(&step.binary, bin_dir), &expand_args(&step.args, &step.name, ctx), &log, ctx)?;
+        let mut child = spawn_logged(
+            &step.name,
+            &executable(&step.binary, bin_dir),
+            &expand_args(&step.args, &step.name, ctx),
+            &log,
+            ctx,
+        )?;
         let start = Instant::now();
         let status = loop {
             if let Some(status) = child.try_wait().map_err(|e| e.to_string())? {
@@ -47,19 +68,33 @@ pub fn run_teach(steps: &[TeachStep], ctx: &RunContext, bin_dir: &Path, timeout:
             if shutdown_requested() || start.elapsed() > timeout {
                 let _ = child.kill();
                 let _ = child.wait();
-                return Err(format!("teach step `{}` {}", step.name, if shutdown_requested() { "interrupted" } else { "timed out" }));
+                return Err(format!(
+                    "teach step `{}` {}",
+                    step.name,
+                    if shutdown_requested() {
+                        "interrupted"
+                    } else {
+                        "timed out"
+                    }
+                ));
             }
             std::thread::sleep(Duration::from_millis(20));
         };
         if !status.success() {
             let lines = tail(&log, 6).join("\n  | ");
-            return Err(format!("teach step `{}` failed ({status}):\n  | {lines}", step.name));
+            return Err(format!(
+                "teach step `{}` failed ({status}):\n  | {lines}",
+                step.name
+            ));
         }
         println!("teach: {} done", step.name);
     }
     for file in [REFERENCE_IMAGE_FILE, REFERENCE_FEATURES_FILE] {
         if !ctx.run_dir.join(file).is_file() {
-            return Err(format!("the teach step did not leave {file} in {}", ctx.run_dir.display()));
+            return Err(format!(
+                "the teach step did not leave {file} in {}",
+                ctx.run_dir.display()
+            ));
         }
     }
     Ok(())

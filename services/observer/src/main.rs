@@ -33,8 +33,13 @@ fn main() {
     let fail = |e: &dyn std::fmt::Display| -> ! { fatal("observer", e) };
     let e_t_c = model.e_t_c.to_isometry().unwrap_or_else(|e| fail(&e));
     let rough_b_t_o = model.object_pose.to_isometry().unwrap_or_else(|e| fail(&e));
-    let mut ekf = PoseObserver::new(model.observer.clone(), model.dls, &model.object_points_m, model.camera)
-        .unwrap_or_else(|e| fail(&e));
+    let mut ekf = PoseObserver::new(
+        model.observer.clone(),
+        model.dls,
+        &model.object_points_m,
+        model.camera,
+    )
+    .unwrap_or_else(|e| fail(&e));
     let arm = ArmModel::crs_a465();
     if let Err(e) = install_shutdown_handler() {
         fail(&e);
@@ -45,7 +50,11 @@ fn main() {
     let mut status = bus.status_reporter(0).unwrap_or_else(|e| fail(&e));
     status.set_state(process_state::RUNNING);
     let _ = status.publish_now();
-    tracing::info!(points = model.object_points_m.len(), "observer running on {}", features_in.service());
+    tracing::info!(
+        points = model.object_points_m.len(),
+        "observer running on {}",
+        features_in.service()
+    );
 
     let mut previous: Option<(u64, Isometry3<f64>)> = None;
     let mut last_outcome = Outcome::Waiting;
@@ -67,7 +76,10 @@ fn main() {
             let (dt_s, twist) = match previous {
                 Some((t_prev, b_t_c_prev)) if exposure_ns > t_prev => {
                     let dt = (exposure_ns - t_prev) as f64 * 1e-9;
-                    (dt, mean_camera_twist(&b_t_c_prev, &b_t_c, dt).unwrap_or_else(Vector6::zeros))
+                    (
+                        dt,
+                        mean_camera_twist(&b_t_c_prev, &b_t_c, dt).unwrap_or_else(Vector6::zeros),
+                    )
                 }
                 _ => (FIRST_DT_S, Vector6::zeros()),
             };
@@ -82,7 +94,8 @@ fn main() {
             // A (re-)initialising PnP starts from the rough pose seen from
             // where the camera is now.
             ekf.set_prior(b_t_c.inverse() * rough_b_t_o);
-            let report = match ekf.update(dt_s, twist, b_t_c.rotation.to_rotation_matrix(), &pixels) {
+            let report = match ekf.update(dt_s, twist, b_t_c.rotation.to_rotation_matrix(), &pixels)
+            {
                 Ok(r) => r,
                 Err(e) => {
                     status.record_error(&e.to_string());
@@ -91,10 +104,15 @@ fn main() {
                 }
             };
             if report.outcome != last_outcome && report.outcome != Outcome::Updated {
-                tracing::info!(features = report.features_used, "filter {:?}", report.outcome);
+                tracing::info!(
+                    features = report.features_used,
+                    "filter {:?}",
+                    report.outcome
+                );
             }
             last_outcome = report.outcome;
-            let published = pose_out.publish_with(exposure_ns, |p| ekf.fill_pose_estimate(&b_t_c, p));
+            let published =
+                pose_out.publish_with(exposure_ns, |p| ekf.fill_pose_estimate(&b_t_c, p));
             if let Err(e) = published {
                 status.record_error(&e.to_string());
             }

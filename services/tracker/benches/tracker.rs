@@ -115,8 +115,11 @@ fn main() {
         },
     ] {
         let frames = frames(scale.distance_m);
-        let predictions: Vec<Option<[f64; 2]>> =
-            pattern(0, scale.distance_m).0.into_iter().map(Some).collect();
+        let predictions: Vec<Option<[f64; 2]>> = pattern(0, scale.distance_m)
+            .0
+            .into_iter()
+            .map(Some)
+            .collect();
         let first = view(&frames[0]);
 
         let mut samples = Vec::with_capacity(ITERATIONS);
@@ -125,7 +128,10 @@ fn main() {
             black_box(detect(black_box(&first), &config));
             samples.push(t0.elapsed().as_nanos() as u64);
         }
-        report(&format!("{}: detect (whole frame)", scale.name), &mut samples);
+        report(
+            &format!("{}: detect (whole frame)", scale.name),
+            &mut samples,
+        );
 
         samples.clear();
         let mut tracker = None;
@@ -135,7 +141,10 @@ fn main() {
             samples.push(t0.elapsed().as_nanos() as u64);
             tracker = Some(t);
         }
-        report(&format!("{}: initialise (detect + correspond)", scale.name), &mut samples);
+        report(
+            &format!("{}: initialise (detect + correspond)", scale.name),
+            &mut samples,
+        );
 
         let mut tracker = match tracker {
             Some(Ok(t)) => t,
@@ -151,7 +160,13 @@ fn main() {
             samples.push(t0.elapsed().as_nanos() as u64);
             lost += features.iter().filter(|f| !f.valid).count();
         }
-        report(&format!("{}: track (10 features)", scale.name), &mut samples);
-        println!("{}: {lost} invalid features over {ITERATIONS} frames", scale.name);
+        report(
+            &format!("{}: track (10 features)", scale.name),
+            &mut samples,
+        );
+        println!(
+            "{}: {lost} invalid features over {ITERATIONS} frames",
+            scale.name
+        );
     }
 }

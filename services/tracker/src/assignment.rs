@@ -51,14 +51,14 @@ fn d2(a: [f64; 2], b: [f64; 2]) -> f64 {
     if d.is_finite() { d } else { MAX_COST_PX2 }
 }
 
-/// The cheapest assignment of `rows` to `cols`; `forbid` = (row, its column
-/// in another assignment, `None` = its unmatched column) excludes one pairing.
-/// `None` only when the exclusion leaves that row nothing.
+/// The cheapest assignment of `rows` to `cols`; each `forbid` entry =
+/// (row, a column, `None` = its unmatched column) excludes one pairing.
+/// `None` only when the exclusions leave a row nothing.
 pub(crate) fn assign(
     rows: &[[f64; 2]],
     cols: &[[f64; 2]],
     gate_px: f64,
-    forbid: Option<(usize, Option<usize>)>,
+    forbid: &[(usize, Option<usize>)],
 ) -> Option<Assignment> {
     let (m, n) = (rows.len(), cols.len());
     if m == 0 {
@@ -70,11 +70,9 @@ pub(crate) fn assign(
     }
     let gate2 = gate_px * gate_px;
     let weights = Matrix::from_fn(m, n + m, |(i, j)| {
-        let forbidden = match forbid {
-            Some((row, Some(col))) => row == i && col == j,
-            Some((row, None)) => row == i && j == n + i,
-            None => false,
-        };
+        let forbidden = forbid
+            .iter()
+            .any(|&(row, col)| row == i && col.map_or(j == n + i, |c| c == j));
         if forbidden {
             FORBIDDEN
         } else if j < n {
@@ -103,8 +101,10 @@ pub(crate) fn assign(
     })
 }
 
-/// The cheapest assignment that differs from `best` (first partition of
-/// Murty's ranking: forbid each of best's pairings in turn).
+/// The cheapest assignment in which some row takes a detection other than
+/// its one in `best` (Murty's first partition, per row: forbid its column
+/// and its unmatched column). Merely leaving a point unmatched is not a
+/// rival reading of the image, so it does not count.
 pub(crate) fn second_best(
     rows: &[[f64; 2]],
     cols: &[[f64; 2]],
@@ -114,8 +114,25 @@ pub(crate) fn second_best(
     best.columns
         .iter()
         .enumerate()
-        .filter_map(|(i, &c)| assign(rows, cols, gate_px, Some((i, c))))
+        .filter_map(|(i, &c)| {
+            let forbid = [(i, c), (i, None)];
+            assign(
+                rows,
+                cols,
+                gate_px,
+                &forbid[..if c.is_some() { 2 } else { 1 }],
+            )
+        })
         .min_by(|a, b| a.cost_px2().total_cmp(&b.cost_px2()))
+}
+
+/// `other` gives some row a detection that `best` does not give it.
+pub(crate) fn rival(best: &Assignment, other: &Assignment) -> bool {
+    other
+        .columns
+        .iter()
+        .zip(&best.columns)
+        .any(|(o, b)| o.is_some() && o != b)
 }
 
 #[cfg(test)]
@@ -126,7 +143,7 @@ mod tests {
     fn points_far_from_every_detection_stay_unmatched() {
         let rows = [[0.0, 0.0], [100.0, 0.0], [500.0, 500.0]];
         let cols = [[101.0, 0.0], [1.0, 1.0], [300.0, 0.0]];
-        let a = assign(&rows, &cols, 20.0, None).expect("assignment");
+        let a = assign(&rows, &cols, 20.0, &[]).expect("assignment");
         assert_eq!(a.columns, vec![Some(1), Some(0), None]);
         assert!((a.matched_px2 - 3.0).abs() < 1e-9);
         assert_eq!(a.unmatched_px2, 400.0);
@@ -136,7 +153,7 @@ mod tests {
     fn the_second_best_differs_by_the_cheapest_change() {
         let rows = [[0.0, 0.0], [10.0, 0.0]];
         let cols = [[0.0, 0.0], [10.0, 0.0], [0.0, 3.0]];
-        let best = assign(&rows, &cols, 20.0, None).expect("best");
+        let best = assign(&rows, &cols, 20.0, &[]).expect("best");
         assert_eq!(best.columns, vec![Some(0), Some(1)]);
         let second = second_best(&rows, &cols, 20.0, &best).expect("second");
         assert_eq!(second.columns, vec![Some(2), Some(1)]);
@@ -144,10 +161,26 @@ mod tests {
     }
 
     #[test]
+    fn dropping_a_point_is_not_a_rival() {
+        // Row 1 is 15 px from its detection, gate 20: unmatching it is cheap
+        // but says nothing about identity; the rival takes the far blob.
+        let rows = [[0.0, 0.0], [100.0, 0.0]];
+        let cols = [[0.0, 0.0], [115.0, 0.0], [100.0, 60.0]];
+        let best = assign(&rows, &cols, 20.0, &[]).expect("best");
+        assert_eq!(best.columns, vec![Some(0), Some(1)]);
+        let second = second_best(&rows, &cols, 20.0, &best).expect("second");
+        assert!(rival(&best, &second), "{second:?}");
+        assert!(second.cost_px2() > 400.0, "{second:?}");
+    }
+
+    #[test]
     fn no_rows_and_no_columns_are_fine() {
-        assert_eq!(assign(&[], &[[1.0, 1.0]], 5.0, None).map(|a| a.matched()), Some(0));
-        let a = assign(&[[0.0, 0.0]], &[], 5.0, None).expect("unmatched");
+        assert_eq!(
+            assign(&[], &[[1.0, 1.0]], 5.0, &[]).map(|a| a.matched()),
+            Some(0)
+        );
+        let a = assign(&[[0.0, 0.0]], &[], 5.0, &[]).expect("unmatched");
         assert_eq!(a.columns, vec![None]);
-        assert!(assign(&[[0.0, 0.0]], &[], 5.0, Some((0, None))).is_none());
+        assert!(assign(&[[0.0, 0.0]], &[], 5.0, &[(0, None)]).is_none());
     }
 }

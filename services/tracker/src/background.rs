@@ -56,20 +56,35 @@ impl Plane {
 /// or degenerate (e.g. a ring cut away by the frame edge on one side only
 /// still fits; a ring of one row does not).
 fn fit_plane_where(samples: &[Sample], keep: impl Fn(&Sample) -> bool) -> Option<Plane> {
-    let mut n = Matrix3::<f64>::zeros();
-    let mut r = Vector3::<f64>::zeros();
-    let mut count = 0;
+    // Normal equations as scalar sums (a 3x3 outer product per pixel costs
+    // more than the rest of the centroid).
+    let [mut n, mut su, mut sv, mut suu, mut suv, mut svv] = [0.0f64; 6];
+    let [mut sg, mut sug, mut svg] = [0.0f64; 3];
     for s in samples.iter().filter(|s| keep(s)) {
-        let x = Vector3::new(1.0, f64::from(s.du), f64::from(s.dv));
-        n += x * x.transpose();
-        r += x * f64::from(s.grey);
-        count += 1;
+        let (u, v, g) = (f64::from(s.du), f64::from(s.dv), f64::from(s.grey));
+        n += 1.0;
+        su += u;
+        sv += v;
+        suu += u * u;
+        suv += u * v;
+        svv += v * v;
+        sg += g;
+        sug += u * g;
+        svg += v * g;
     }
-    if count < 12 {
+    if n < 12.0 {
         return None;
     }
-    let c = n.lu().solve(&r)?;
-    c.iter().all(|v| v.is_finite()).then_some(Plane([c[0], c[1], c[2]]))
+    #[rustfmt::skip]
+    let normal = Matrix3::new(
+        n, su, sv,
+        su, suu, suv,
+        sv, suv, svv,
+    );
+    let c = normal.lu().solve(&Vector3::new(sg, sug, svg))?;
+    c.iter()
+        .all(|v| v.is_finite())
+        .then_some(Plane([c[0], c[1], c[2]]))
 }
 
 fn fit_plane(samples: &[Sample]) -> Option<Plane> {
@@ -100,6 +115,11 @@ fn refit_robust(samples: &[Sample], plane: Plane) -> (Plane, f64) {
         hist[(residual(&plane, s).abs() as usize).min(255)] += 1;
     }
     let limit = (3.0 * 1.4826 * (quantile(&hist, 0.5) + 0.5)).max(2.0);
+    // Usually nothing is that far off: then the first plane stands.
+    let first_out = (limit.floor() as usize).min(256);
+    if hist[first_out..].iter().all(|&c| c == 0) {
+        return (plane, limit);
+    }
     let refit = fit_plane_where(samples, |s| residual(&plane, s).abs() <= limit);
     (refit.unwrap_or(plane), limit)
 }
@@ -126,29 +146,37 @@ impl Sectors {
     /// About one sector per 6 px of edge, 8 to 32.
     fn of(ring: &[Sample], plane: &Plane, limit: f64, perimeter_px: f64) -> Sectors {
         let count = ((perimeter_px / 6.0).round() as usize).clamp(8, MAX_SECTORS);
-        let mut none = Sectors {
+        let mut out = Sectors {
             count,
             mean: [0.0; MAX_SECTORS],
             slope: [0.0; MAX_SECTORS],
             s_ref: 0.0,
         };
-        let kept = || ring.iter().filter(|s| residual(plane, s).abs() <= limit);
-        let n_all = kept().count();
-        if n_all == 0 {
-            return none;
-        }
-        none.s_ref = kept().map(|s| f64::from(s.s)).sum::<f64>() / n_all as f64;
-        // Per sector: n, sum x, sum r, sum x^2, sum x r with x = s - s_ref.
+        // Per sector: n, sum s, sum r, sum s^2, sum s r (one pass; s spans
+        // ~0.1-0.5 around ~1.2, well conditioned in f64).
         let mut acc = [[0.0f64; 5]; MAX_SECTORS];
-        for s in kept() {
-            let (x, r) = (f64::from(s.s) - none.s_ref, residual(plane, s));
+        let (mut n_all, mut s_all) = (0.0, 0.0);
+        for s in ring {
+            let r = residual(plane, s);
+            if r.abs() > limit {
+                continue;
+            }
+            let x = f64::from(s.s);
             let a = &mut acc[sector(f64::from(s.du), f64::from(s.dv), count)];
             a[0] += 1.0;
             a[1] += x;
             a[2] += r;
             a[3] += x * x;
             a[4] += x * r;
+            n_all += 1.0;
+            s_all += x;
         }
+        if n_all == 0.0 {
+            return out;
+        }
+        out.s_ref = s_all / n_all;
+        let s_ref = out.s_ref;
+        // Line r = mean + slope (s - s_ref); flat with too few pixels.
         let fit = |a: &[f64; 5]| {
             let var = a[3] * a[0] - a[1] * a[1];
             let slope = if a[0] >= 6.0 && var > 1e-12 {
@@ -156,8 +184,7 @@ impl Sectors {
             } else {
                 0.0
             };
-            let mean = (a[2] - slope * a[1]) / a[0];
-            (mean, slope)
+            ((a[2] - slope * a[1]) / a[0] + slope * s_ref, slope)
         };
         for k in 0..count {
             // An empty sector (ring cut by the frame or by another blob)
@@ -166,10 +193,10 @@ impl Sectors {
                 .flat_map(|d| [(k + d) % count, (k + count - d) % count])
                 .find(|&j| acc[j][0] > 0.0);
             if let Some(j) = j {
-                (none.mean[k], none.slope[k]) = fit(&acc[j]);
+                (out.mean[k], out.slope[k]) = fit(&acc[j]);
             }
         }
-        none
+        out
     }
 
     /// Correction at offset (du, dv) and normalised radius s, linear between

@@ -10,7 +10,7 @@
 //! disc has more contrast); a constant background would be pulled towards
 //! the brighter side.
 //!
-//! Pixels more than a rim inside the half-contrast edge are wholly covered:
+//! Pixels well inside the half-contrast edge are wholly covered:
 //! they count with weight 1 and are summed per row in closed form, unread.
 //! Only the edge band, the ring and a core sample (for F) are read, so the
 //! cost grows with the blob's perimeter, and the interior adds no noise.
@@ -51,14 +51,23 @@ struct Interior {
 impl Refiner {
     /// `level`: the threshold the blob was cut at (brighter ring pixels
     /// belong to other blobs); `rim_px`: band beyond (and inside) the edge.
-    pub fn refine(&mut self, view: &ImageView<'_>, blob: &Blob, level: u8, rim_px: f64) -> Option<Refined> {
+    pub fn refine(
+        &mut self,
+        view: &ImageView<'_>,
+        blob: &Blob,
+        level: u8,
+        rim_px: f64,
+    ) -> Option<Refined> {
         let shape = Shape::of(blob, rim_px)?;
         let (interior, core, core_count) = self.gather(view, blob, &shape, level);
         let background = Background::fit(&self.ring, shape.perimeter_px)?;
         let plateau = if core_count > 0 {
             quantile(&core, 0.5)
         } else {
-            self.band.iter().map(|s| f64::from(s.grey)).fold(0.0, f64::max)
+            self.band
+                .iter()
+                .map(|s| f64::from(s.grey))
+                .fold(0.0, f64::max)
         };
         let (mut sw, mut su, mut sv, mut band) = (interior.n, interior.su, interior.sv, 0.0);
         for s in &self.band {
@@ -72,7 +81,8 @@ impl Refiner {
                 band += 1.0;
             }
         }
-        if !(sw > 0.5 * blob.area_px) {
+        // Also false for NaN.
+        if sw.partial_cmp(&(0.5 * blob.area_px)) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         let (mu, mv) = (su / sw, sv / sw);
@@ -87,7 +97,13 @@ impl Refiner {
 
     /// Row by row: the ring and the edge band into their sample lists, the
     /// interior into closed-form sums, the core into a histogram.
-    fn gather(&mut self, view: &ImageView<'_>, blob: &Blob, shape: &Shape, level: u8) -> (Interior, [u32; 256], u32) {
+    fn gather(
+        &mut self,
+        view: &ImageView<'_>,
+        blob: &Blob,
+        shape: &Shape,
+        level: u8,
+    ) -> (Interior, [u32; 256], u32) {
         self.ring.clear();
         self.band.clear();
         let mut interior = Interior::default();
@@ -104,23 +120,25 @@ impl Refiner {
             let span = |s: f64| shape.columns(dv, s, cu, w);
             let (outer, hole) = (span(shape.ring1), span(shape.ring0));
             let (inner, whole, centre) = (span(shape.inner), span(shape.interior), span(0.5));
-            let push = |list: &mut Vec<Sample>, x: usize| {
+            let push = |list: &mut Vec<Sample>, x: usize, grey: u8| {
                 let du = x as f64 - cu;
                 list.push(Sample {
                     du: du as f32,
                     dv: dv as f32,
                     s: shape.normalised_radius2(du, dv).sqrt() as f32,
-                    grey: f32::from(row[x]),
+                    grey: f32::from(grey),
                 });
             };
-            for x in outer.0..outer.1 {
-                if (x < hole.0 || x >= hole.1) && row[x] < level {
-                    push(&mut self.ring, x);
+            for part in around(outer, hole) {
+                for (x, &p) in row.iter().enumerate().take(part.end).skip(part.start) {
+                    if p < level {
+                        push(&mut self.ring, x, p);
+                    }
                 }
             }
-            for x in inner.0..inner.1 {
-                if x < whole.0 || x >= whole.1 {
-                    push(&mut self.band, x);
+            for part in around(inner, whole) {
+                for (x, &p) in row.iter().enumerate().take(part.end).skip(part.start) {
+                    push(&mut self.band, x, p);
                 }
             }
             if whole.1 > whole.0 {
@@ -137,6 +155,13 @@ impl Refiner {
         }
         (interior, core, core_count)
     }
+}
+
+/// The columns of `outer` that are not in `hole` (both [x0, x1) spans of
+/// one row, `hole` inside `outer` or empty): a left and a right part.
+fn around(outer: (usize, usize), hole: (usize, usize)) -> [std::ops::Range<usize>; 2] {
+    let (a, b) = outer;
+    [a..hole.0.clamp(a, b), hole.1.clamp(a, b)..b]
 }
 
 /// The blob's second-moment ellipse, scaled so that s = 1 on its edge
@@ -163,7 +188,7 @@ impl Shape {
     fn of(blob: &Blob, rim_px: f64) -> Option<Shape> {
         let [a, b, c] = blob.covariance_px2;
         let det = a * c - b * b;
-        if !(det > 0.0) {
+        if det.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         let (l1, l2) = blob.principal_variances_px2();
@@ -173,7 +198,10 @@ impl Shape {
             * (3.0 * (major + minor) - ((3.0 * major + minor) * (major + 3.0 * minor)).sqrt());
         Some(Shape {
             inv: [c / det / 4.0, -b / det / 4.0, a / det / 4.0],
-            interior: 1.0 - (rim_px + 0.5) / minor,
+            // Coverage is 1 from here in: beyond anti-aliasing (0.7 px) and,
+            // to within 7 %, a blur of 1 px (the shortfall is symmetric
+            // about the disc, so it does not move the centroid).
+            interior: 1.0 - (rim_px - 1.0).max(1.0) / minor,
             inner: 1.0 + rim_px / minor,
             ring0: 1.0 + (rim_px + 0.5) / minor,
             ring1: 1.0 + (rim_px + 0.5 + RING_PX) / minor,

@@ -237,7 +237,7 @@ mod tests {
         let w = text[0].len();
         let pixels: Vec<u8> = text
             .iter()
-            .flat_map(|row| row.bytes().map(|c| if c == '#' as u8 { 200 } else { 10 }))
+            .flat_map(|row| row.bytes().map(|c| if c == b'#' { 200 } else { 10 }))
             .collect();
         let view = ImageView::new(w, text.len(), &pixels).expect("view");
         let mut out = Vec::new();

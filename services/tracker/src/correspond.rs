@@ -14,7 +14,7 @@
 use common::config::TrackerConfig;
 use common::msg::MAX_FEATURES;
 
-use crate::assignment::{Assignment, assign, second_best};
+use crate::assignment::{Assignment, assign, rival, second_best};
 use crate::error::CorrespondenceError;
 use crate::similarity::{Similarity, mean, spread};
 
@@ -37,7 +37,10 @@ pub struct Correspondence {
     pub transform: Similarity,
     /// RMS distance of the matched detections from the fitted predictions, px.
     pub rms_residual_px: f64,
-    /// Second-best over best assignment cost (see [`TrackerConfig::ambiguity_ratio`]).
+    /// Cost of the cheapest alternative (second-best assignment, or best of
+    /// another pose hypothesis) over the best's matched cost (floored at
+    /// 1 px^2 per match; the best's unmatched charge is left out of both):
+    /// at least [`TrackerConfig::ambiguity_ratio`], infinite if none exists.
     pub ambiguity_ratio: f64,
 }
 
@@ -45,6 +48,16 @@ pub struct Correspondence {
 struct Hypothesis {
     assignment: Assignment,
     transform: Similarity,
+    /// The final gate of this hypothesis, px.
+    gate_px: f64,
+}
+
+/// The configured gate, raised in proportion to the pattern's image size
+/// (`scale` times the predictions' spread): residuals of the rough model
+/// grow with it.
+fn final_gate_px(config: &TrackerConfig, scale: f64, points: &[[f64; 2]]) -> f64 {
+    let relative = 2.0 * config.max_residual_fraction * scale * spread(points);
+    config.correspondence_gate_px.max(relative)
 }
 
 /// Matches `detections` (image positions, px) to the model points whose
@@ -62,7 +75,10 @@ pub fn correspond(
     let (model, points): (Vec<usize>, Vec<[f64; 2]>) = predictions
         .iter()
         .enumerate()
-        .filter_map(|(i, p)| p.filter(|p| p[0].is_finite() && p[1].is_finite()).map(|p| (i, p)))
+        .filter_map(|(i, p)| {
+            p.filter(|p| p[0].is_finite() && p[1].is_finite())
+                .map(|p| (i, p))
+        })
         .unzip();
     if points.len() < needed {
         let predicted = points.len();
@@ -72,36 +88,55 @@ pub fn correspond(
         let detected = detections.len();
         return Err(CorrespondenceError::TooFewDetections { detected, needed });
     }
-    let gate = config.correspondence_gate_px;
     let hypotheses: Vec<Hypothesis> = rotations(config.max_rotation_deg.to_radians())
-        .filter_map(|r| refine(&points, detections, initial(&points, detections, r, config), config))
+        .filter_map(|r| {
+            refine(
+                &points,
+                detections,
+                initial(&points, detections, r, config),
+                config,
+            )
+        })
         .collect();
     let best = hypotheses
         .iter()
         .min_by(|a, b| a.assignment.cost_px2().total_cmp(&b.assignment.cost_px2()))
         .filter(|h| h.assignment.matched() >= needed)
         .ok_or_else(|| {
-            let matched = hypotheses.iter().map(|h| h.assignment.matched()).max().unwrap_or(0);
+            let matched = hypotheses
+                .iter()
+                .map(|h| h.assignment.matched())
+                .max()
+                .unwrap_or(0);
             CorrespondenceError::TooFewMatches {
                 matched,
                 needed,
-                gate_px: gate,
+                gate_px: config.correspondence_gate_px,
             }
         })?;
     let a = &best.assignment;
     let rms_px = (a.matched_px2 / a.matched() as f64).sqrt();
-    if rms_px > config.max_residual_px {
-        let max_px = config.max_residual_px;
-        return Err(CorrespondenceError::ResidualTooLarge { rms_px, max_px });
+    let spread_px = best.transform.scale * spread(&points);
+    let max_px = config.max_residual_fraction * spread_px;
+    if rms_px > max_px {
+        return Err(CorrespondenceError::ResidualTooLarge {
+            rms_px,
+            max_px,
+            spread_px,
+        });
     }
+    let gate = best.gate_px;
     let fitted: Vec<[f64; 2]> = points.iter().map(|&p| best.transform.apply(p)).collect();
     let alternatives = [
-        ("second-best assignment", second_best(&fitted, detections, gate, a)),
+        (
+            "second-best assignment",
+            second_best(&fitted, detections, gate, a),
+        ),
         (
             "best assignment of another pattern pose",
             hypotheses
                 .iter()
-                .filter(|h| h.assignment.columns != a.columns)
+                .filter(|h| rival(a, &h.assignment))
                 .map(|h| h.assignment.clone())
                 .min_by(|x, y| x.cost_px2().total_cmp(&y.cost_px2())),
         ),
@@ -146,12 +181,18 @@ fn rotations(max_rad: f64) -> impl Iterator<Item = f64> {
 
 /// Hypothesis start: rotation `r`, the scale of the spreads when both sets
 /// are about the same size (else 1), the mean offset removed.
-fn initial(points: &[[f64; 2]], detections: &[[f64; 2]], r: f64, config: &TrackerConfig) -> Similarity {
+fn initial(
+    points: &[[f64; 2]],
+    detections: &[[f64; 2]],
+    r: f64,
+    config: &TrackerConfig,
+) -> Similarity {
     let comparable = 2 * detections.len() >= points.len() && detections.len() <= 2 * points.len();
     let ratio = spread(detections) / spread(points);
     let max = config.max_scale_ratio;
     let scale = if comparable && ratio.is_finite() {
-        ratio.clamp(1.0 / max, max)
+        // max-then-min, not clamp: an unvalidated config must not panic.
+        ratio.max(1.0 / max).min(max)
     } else {
         1.0
     };
@@ -166,13 +207,13 @@ fn refine(
     start: Similarity,
     config: &TrackerConfig,
 ) -> Option<Hypothesis> {
-    let final_gate = config.correspondence_gate_px;
+    let mut final_gate = final_gate_px(config, start.scale, points);
     let mut gate = (start.scale * spread(points)).max(final_gate);
     let mut transform = start;
     let mut previous: Option<Vec<Option<usize>>> = None;
     for _ in 0..MAX_ICP_ITERATIONS {
         let fitted: Vec<[f64; 2]> = points.iter().map(|&p| transform.apply(p)).collect();
-        let a = assign(&fitted, detections, gate, None)?;
+        let a = assign(&fitted, detections, gate, &[])?;
         let (from, to): (Vec<[f64; 2]>, Vec<[f64; 2]>) = a
             .columns
             .iter()
@@ -183,6 +224,7 @@ fn refine(
             break;
         }
         transform = Similarity::fit(&from, &to)?;
+        final_gate = final_gate_px(config, transform.scale, points);
         let settled = gate <= final_gate && previous.as_ref() == Some(&a.columns);
         if settled {
             break;
@@ -195,9 +237,10 @@ fn refine(
         && transform.scale <= config.max_scale_ratio
         && transform.scale >= 1.0 / config.max_scale_ratio;
     let fitted: Vec<[f64; 2]> = points.iter().map(|&p| transform.apply(p)).collect();
-    let assignment = assign(&fitted, detections, final_gate, None)?;
+    let assignment = assign(&fitted, detections, final_gate, &[])?;
     in_range.then_some(Hypothesis {
         assignment,
         transform,
+        gate_px: final_gate,
     })
 }

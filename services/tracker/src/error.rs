@@ -33,9 +33,13 @@ pub enum CorrespondenceError {
     },
     #[error(
         "matched features are {rms_px:.2} px RMS from the fitted model pattern, \
-         at most {max_px} px allowed"
+         at most {max_px:.2} px allowed (max_residual_fraction of its {spread_px:.0} px spread)"
     )]
-    ResidualTooLarge { rms_px: f64, max_px: f64 },
+    ResidualTooLarge {
+        rms_px: f64,
+        max_px: f64,
+        spread_px: f64,
+    },
     #[error("explicit correspondence names model point {model_index}, the model has {count}")]
     ExplicitIndexOutOfRange { model_index: usize, count: usize },
     #[error(

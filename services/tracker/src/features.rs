@@ -52,8 +52,18 @@ mod tests {
         ];
         fill_features(&f, &mut out);
         assert_eq!(out.count, 2);
-        assert_eq!((out.items[0].u_px, out.items[0].v_px, out.items[0].valid), (10.5, 20.25, 1));
-        assert_eq!((out.items[1].model_index, out.items[1].valid, out.items[1].u_px), (1, 0, 0.0));
+        assert_eq!(
+            (out.items[0].u_px, out.items[0].v_px, out.items[0].valid),
+            (10.5, 20.25, 1)
+        );
+        assert_eq!(
+            (
+                out.items[1].model_index,
+                out.items[1].valid,
+                out.items[1].u_px
+            ),
+            (1, 0, 0.0)
+        );
         assert_eq!(out.items[5], Feature::default());
     }
 }

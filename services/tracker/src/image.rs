@@ -39,7 +39,7 @@ impl<'a> ImageView<'a> {
                 height_px,
             });
         }
-        let needed = width_px.checked_mul(height_px).unwrap_or(usize::MAX);
+        let needed = width_px.saturating_mul(height_px);
         if pixels.len() != needed {
             return Err(ImageError::WrongSize {
                 width_px,
@@ -59,7 +59,7 @@ impl<'a> ImageView<'a> {
     /// largest frame; the message's own width and height say how much is used).
     pub fn from_frame(frame: &'a ImageFrame) -> Result<Self, ImageError> {
         let (w, h) = (frame.width_px as usize, frame.height_px as usize);
-        let needed = w.checked_mul(h).unwrap_or(usize::MAX);
+        let needed = w.saturating_mul(h);
         match frame.pixels.get(..needed) {
             Some(pixels) => ImageView::new(w, h, pixels),
             None => Err(ImageError::WrongSize {

@@ -18,7 +18,9 @@ use common::config::{Scenario, load_toml};
 use common::geometry::rotation_from_zyx;
 use common::image_io::read_grey_png;
 use common::msg::{Features, ImageFrame, Joints, PoseEstimate, process_state};
-use common::reference::{REFERENCE_CAPTURE_FILE, ReferenceCapture, ReferenceFeature, ReferenceFeatures};
+use common::reference::{
+    REFERENCE_CAPTURE_FILE, ReferenceCapture, ReferenceFeature, ReferenceFeatures,
+};
 use common::robot::ArmModel;
 use common::timing::now_ns;
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
@@ -54,15 +56,27 @@ impl Model {
             arm: ArmModel::crs_a465(),
             e_t_c: s.model.e_t_c.to_isometry().unwrap_or_else(|e| fail(e)),
             camera: s.model.camera,
-            points: s.model.object_points_m.iter().map(|p| Point3::from(*p)).collect(),
-            rough_b_t_o: s.model.object_pose.to_isometry().unwrap_or_else(|e| fail(e)),
+            points: s
+                .model
+                .object_points_m
+                .iter()
+                .map(|p| Point3::from(*p))
+                .collect(),
+            rough_b_t_o: s
+                .model
+                .object_pose
+                .to_isometry()
+                .unwrap_or_else(|e| fail(e)),
         }
     }
 
     /// Pixel predictions of every model point with the camera at `q`.
     fn predict(&self, q: &Joints, b_t_o: &Isometry3<f64>) -> Vec<Option<[f64; 2]>> {
         let c_t_o = self.arm.camera_pose(q, &self.e_t_c).inverse() * b_t_o;
-        self.points.iter().map(|p| self.camera.project(&(c_t_o * p))).collect()
+        self.points
+            .iter()
+            .map(|p| self.camera.project(&(c_t_o * p)))
+            .collect()
     }
 }
 
@@ -80,8 +94,12 @@ fn main() {
 /// The teach step's half on the controller side: detect and correspond once.
 fn track_reference(scenario: &Scenario, model: &Model, png: &Path, out: &Path) {
     let image = read_grey_png(png).unwrap_or_else(|e| fatal("tracker", e));
-    let view = ImageView::new(image.width_px as usize, image.height_px as usize, &image.pixels)
-        .unwrap_or_else(|e| fatal("tracker", format!("{}: {e}", png.display())));
+    let view = ImageView::new(
+        image.width_px as usize,
+        image.height_px as usize,
+        &image.pixels,
+    )
+    .unwrap_or_else(|e| fatal("tracker", format!("{}: {e}", png.display())));
     let capture_path = png.with_file_name(REFERENCE_CAPTURE_FILE);
     let predictions = if capture_path.is_file() {
         let capture: ReferenceCapture = load_toml(&capture_path).unwrap_or_else(|e| e.exit());
@@ -103,23 +121,41 @@ fn track_reference(scenario: &Scenario, model: &Model, png: &Path, out: &Path) {
         .features()
         .iter()
         .filter(|f| f.valid)
-        .map(|f| ReferenceFeature { model_index: f.model_index as u32, u_px: f.uv_px[0], v_px: f.uv_px[1] })
+        .map(|f| ReferenceFeature {
+            model_index: f.model_index as u32,
+            u_px: f.uv_px[0],
+            v_px: f.uv_px[1],
+        })
         .collect();
     if features.len() < model.points.len() {
-        tracing::warn!("{} of {} model points found in the reference image", features.len(), model.points.len());
+        tracing::warn!(
+            "{} of {} model points found in the reference image",
+            features.len(),
+            model.points.len()
+        );
     }
     let reference = ReferenceFeatures {
-        image: png.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        image: png
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         width_px: image.width_px,
         height_px: image.height_px,
         features,
     };
     reference.save(out).unwrap_or_else(|e| fatal("tracker", e));
-    println!("tracker: {} reference features written to {}", reference.features.len(), out.display());
+    println!(
+        "tracker: {} reference features written to {}",
+        reference.features.len(),
+        out.display()
+    );
 }
 
 fn pose_isometry(p: &common::msg::Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::from(Vector3::from(p.xyz_m)), rotation_from_zyx(p.zyx_rad))
+    Isometry3::from_parts(
+        Translation3::from(Vector3::from(p.xyz_m)),
+        rotation_from_zyx(p.zyx_rad),
+    )
 }
 
 /// The frame loop.
@@ -130,7 +166,9 @@ fn stream(args: &Args, scenario: &Scenario, model: &Model) {
     }
     let bus = Bus::open(&args.common.ns, "tracker").unwrap_or_else(|e| fail(&e));
     let frames = bus.subscriber::<ImageFrame>().unwrap_or_else(|e| fail(&e));
-    let poses = bus.subscriber_with_buffer::<PoseEstimate>(1).unwrap_or_else(|e| fail(&e));
+    let poses = bus
+        .subscriber_with_buffer::<PoseEstimate>(1)
+        .unwrap_or_else(|e| fail(&e));
     let out = bus.publisher::<Features>().unwrap_or_else(|e| fail(&e));
     let mut status = bus.status_reporter(0).unwrap_or_else(|e| fail(&e));
     status.set_state(process_state::RUNNING);
@@ -146,10 +184,8 @@ fn stream(args: &Args, scenario: &Scenario, model: &Model) {
             Ok(false) => continue,
             Err(e) => fail(&e),
         }
-        if let Ok(Some(p)) = poses.latest() {
-            if p.valid != 0 {
-                b_t_o = pose_isometry(&p.b_t_o);
-            }
+        if let Ok(Some(p)) = poses.latest().map(|p| p.filter(|p| p.valid != 0)) {
+            b_t_o = pose_isometry(&p.b_t_o);
         }
         let _ = frames.listener().try_wait(|_| {});
         // Every frame in order: the buffer holds a few, none is skipped.
@@ -168,7 +204,11 @@ fn stream(args: &Args, scenario: &Scenario, model: &Model) {
                 Some(t) => t.track(&view, &predictions),
                 None => match Tracker::start(&view, &scenario.model.tracker, &predictions) {
                     Ok(t) => {
-                        tracing::info!("correspondence found: {} of {} features", t.features().iter().filter(|f| f.valid).count(), predictions.len());
+                        tracing::info!(
+                            "correspondence found: {} of {} features",
+                            t.features().iter().filter(|f| f.valid).count(),
+                            predictions.len()
+                        );
                         tracker.insert(t).features()
                     }
                     Err(e) => {

@@ -66,7 +66,13 @@ impl Scanner {
     /// The plausible blobs of `window`, appended to `out`. Nothing when the
     /// window's peak is less than `min_contrast_grey` above its background
     /// (plain table: a half-contrast level would cut the texture).
-    pub fn scan(&mut self, view: &ImageView<'_>, window: Window, rules: &Rules, out: &mut Vec<Found>) {
+    pub fn scan(
+        &mut self,
+        view: &ImageView<'_>,
+        window: Window,
+        rules: &Rules,
+        out: &mut Vec<Found>,
+    ) {
         let Some(level) = local_level(view, window, rules.min_contrast_grey) else {
             return;
         };
@@ -82,8 +88,15 @@ impl Scanner {
 
     /// Sub-pixel measurement of a blob that is not cut off, checked for
     /// contrast, edge sharpness and area.
-    pub fn refine(&mut self, view: &ImageView<'_>, found: &Found, rules: &Rules) -> Option<Refined> {
-        let r = self.refiner.refine(view, &found.blob, found.level, rules.rim_px)?;
+    pub fn refine(
+        &mut self,
+        view: &ImageView<'_>,
+        found: &Found,
+        rules: &Rules,
+    ) -> Option<Refined> {
+        let r = self
+            .refiner
+            .refine(view, &found.blob, found.level, rules.rim_px)?;
         let ok = r.contrast_grey >= rules.min_contrast_grey
             && r.edge_width_px <= rules.max_edge_width_px
             && r.area_px >= rules.min_area_px

@@ -34,13 +34,20 @@ pub(crate) fn carried(own: [f64; 2], from: &[[f64; 2]], to: &[[f64; 2]]) -> [f64
 pub(crate) fn follow_half_px(config: &TrackerConfig, radius_px: f64, velocity_px: [f64; 2]) -> f64 {
     let speed = velocity_px[0].hypot(velocity_px[1]);
     let half = config.window_margin * radius_px + speed;
-    half.clamp(0.5 * config.min_window_px, 0.5 * config.max_window_px)
+    // max-then-min, not clamp: an unvalidated config must not panic.
+    half.max(0.5 * config.min_window_px)
+        .min(0.5 * config.max_window_px)
 }
 
 /// Half-size of the search window of a feature lost for `frames_lost`
 /// frames: grows by `search_growth` per frame, then the largest
 /// (re-acquisition mode, also for a feature never seen).
-pub(crate) fn search_half_px(config: &TrackerConfig, follow_half_px: f64, frames_lost: u32, located: bool) -> f64 {
+pub(crate) fn search_half_px(
+    config: &TrackerConfig,
+    follow_half_px: f64,
+    frames_lost: u32,
+    located: bool,
+) -> f64 {
     let largest = 0.5 * config.max_window_px;
     if !located || frames_lost > config.max_frames_lost {
         return largest;

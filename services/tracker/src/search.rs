@@ -62,6 +62,9 @@ pub(crate) struct Search {
     offers: Vec<Offer>,
     /// Blobs granted this frame: binary centroid and radius, px.
     claimed: Vec<([f64; 2], f64)>,
+    /// Features served by the current `settle`, and innovations (u, v).
+    served: Vec<usize>,
+    innovations: (Vec<f64>, Vec<f64>),
 }
 
 impl Search {
@@ -80,7 +83,8 @@ impl Search {
                 self.scanner.scan(view, window, rules, &mut self.found);
             }
             let claimed = &self.claimed;
-            self.found.retain(|f| plausible_area(request, f) && !is_claimed(claimed, f));
+            self.found
+                .retain(|f| plausible_area(request, f) && !is_claimed(claimed, f));
             let centre = request.centre_uv_px;
             self.found.sort_by(|a, b| {
                 let da = distance(a.blob.centroid_uv_px, centre);
@@ -90,12 +94,21 @@ impl Search {
             if !cut || half >= request.max_half_px {
                 break;
             }
-            half = (half * request.growth).min(request.max_half_px);
+            let next = (half * request.growth).min(request.max_half_px);
+            // A growth of 1 (allowed) must not retry the same window forever.
+            if next <= half {
+                break;
+            }
+            half = next;
         }
         // A blob cut by the window is not offered (its shape is unknown)
         // but still counts as a rival in the ambiguity test.
         let centre = request.centre_uv_px;
-        let offered = self.found.iter().enumerate().filter(|(_, f)| !f.blob.touches_window);
+        let offered = self
+            .found
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| !f.blob.touches_window);
         for (k, found) in offered.take(OFFERS_PER_FEATURE) {
             // The nearest other blob (the list is sorted by distance).
             let other = if k == 0 { 1 } else { 0 };
@@ -122,8 +135,9 @@ impl Search {
     /// that happens to lie near a shifted prediction must not win against
     /// the feature's own blob one common step away. Needs three features.
     pub fn apply_common_motion(&mut self) {
-        let mut du = Vec::new();
-        let mut dv = Vec::new();
+        let (du, dv) = &mut self.innovations;
+        du.clear();
+        dv.clear();
         for (k, o) in self.offers.iter().enumerate() {
             if is_first_of_feature(&self.offers, k) {
                 du.push(o.found.blob.centroid_uv_px[0] - o.centre_uv_px[0]);
@@ -133,7 +147,7 @@ impl Search {
         if du.len() < 3 {
             return;
         }
-        let shift = [median(&mut du), median(&mut dv)];
+        let shift = [median(du), median(dv)];
         for o in &mut self.offers {
             let centre = [o.centre_uv_px[0] + shift[0], o.centre_uv_px[1] + shift[1]];
             o.distance_px = distance(o.found.blob.centroid_uv_px, centre);
@@ -153,11 +167,14 @@ impl Search {
     ) {
         self.offers
             .sort_by(|a, b| a.distance_px.total_cmp(&b.distance_px));
-        let mut served: Vec<usize> = Vec::new();
+        self.served.clear();
         for k in 0..self.offers.len() {
             let offer = self.offers[k];
             let beyond_gate = offer.gate_px.is_some_and(|g| offer.distance_px > g);
-            if beyond_gate || served.contains(&offer.feature) || is_claimed(&self.claimed, &offer.found) {
+            if beyond_gate
+                || self.served.contains(&offer.feature)
+                || is_claimed(&self.claimed, &offer.found)
+            {
                 continue;
             }
             if let Some(ratio) = ambiguity_ratio {
@@ -180,7 +197,7 @@ impl Search {
             };
             let blob = &offer.found.blob;
             self.claimed.push((blob.centroid_uv_px, blob.radius_px()));
-            served.push(offer.feature);
+            self.served.push(offer.feature);
             grant(offer.feature, outcome);
         }
         self.offers.clear();

@@ -21,7 +21,12 @@ impl Similarity {
     /// Scale and rotation about the origin, then the translation that takes
     /// the mean of `from` onto the mean of `to` (the mean offset between the
     /// two point sets is removed).
-    pub fn aligning_means(scale: f64, rotation_rad: f64, from: &[[f64; 2]], to: &[[f64; 2]]) -> Similarity {
+    pub fn aligning_means(
+        scale: f64,
+        rotation_rad: f64,
+        from: &[[f64; 2]],
+        to: &[[f64; 2]],
+    ) -> Similarity {
         let linear = Similarity {
             scale,
             rotation_rad,
@@ -66,7 +71,12 @@ impl Similarity {
         } else {
             (1.0, 0.0)
         };
-        Some(Similarity::aligning_means(scale, rotation_rad, &[mf], &[mt]))
+        Some(Similarity::aligning_means(
+            scale,
+            rotation_rad,
+            &[mf],
+            &[mt],
+        ))
     }
 }
 
@@ -76,7 +86,9 @@ pub(crate) fn mean(points: &[[f64; 2]]) -> [f64; 2] {
         return [0.0, 0.0];
     }
     let n = points.len() as f64;
-    let (su, sv) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p[0], b + p[1]));
+    let (su, sv) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p[0], b + p[1]));
     [su / n, sv / n]
 }
 

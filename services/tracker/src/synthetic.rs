@@ -92,7 +92,13 @@ pub fn render(
     let mut image: Vec<f32> = table.to_vec();
     image.resize(width_px * height_px, 0.0);
     for disc in discs {
-        blend_disc(&mut image, width_px, height_px, disc, sensor.supersampling.max(1));
+        blend_disc(
+            &mut image,
+            width_px,
+            height_px,
+            disc,
+            sensor.supersampling.max(1),
+        );
     }
     if sensor.blur_sigma_px > 0.0 {
         blur(&mut image, width_px, height_px, sensor.blur_sigma_px);

@@ -132,8 +132,8 @@ mod tests {
         let mut hist = [0u32; 256];
         let n = 100_000.0;
         let bright = (disc_fraction * n) as u32;
-        for g in 60..=140 {
-            hist[g] = ((n - f64::from(bright)) / 81.0) as u32;
+        for bin in &mut hist[60..=140] {
+            *bin = ((n - f64::from(bright)) / 81.0) as u32;
         }
         hist[230] = bright;
         hist
@@ -142,7 +142,11 @@ mod tests {
     #[test]
     fn robust_sigma_separates_discs_from_texture_even_in_close_views() {
         for fraction in [0.005, 0.035, 0.1] {
-            let t = level(&table_with_discs(fraction), Policy::RobustSigma { k: 3.0 }, 50.0);
+            let t = level(
+                &table_with_discs(fraction),
+                Policy::RobustSigma { k: 3.0 },
+                50.0,
+            );
             assert!(t > 150 && t < 220, "fraction {fraction}: {t}");
         }
     }

@@ -72,8 +72,17 @@ fn noisy_disc_centroids_stay_below_three_tenths_rms() {
 fn blur_and_strong_noise_keep_the_centroids_sub_pixel() {
     let truth = scattered(3, 8.0..30.0);
     let e = errors(&truth, 3.0, 1.0, 3);
-    eprintln!("sigma 3, blur 1 px: max {:.4} px, rms {:.4} px", max(&e), rms(&e));
-    assert!(rms(&e) < 0.1 && max(&e) < 0.3, "rms {:.4}, max {:.4}", rms(&e), max(&e));
+    eprintln!(
+        "sigma 3, blur 1 px: max {:.4} px, rms {:.4} px",
+        max(&e),
+        rms(&e)
+    );
+    assert!(
+        rms(&e) < 0.1 && max(&e) < 0.3,
+        "rms {:.4}, max {:.4}",
+        rms(&e),
+        max(&e)
+    );
 }
 
 #[test]
@@ -98,7 +107,11 @@ fn close_views_are_detected_whole() {
 
 #[test]
 fn discs_cut_by_the_frame_edge_are_not_reported() {
-    let discs = [disc([5.0, 300.0], 12.0), disc([500.0, 763.0], 12.0), disc([500.0, 300.0], 12.0)];
+    let discs = [
+        disc([5.0, 300.0], 12.0),
+        disc([500.0, 763.0], 12.0),
+        disc([500.0, 300.0], 12.0),
+    ];
     let pixels = frame(&discs, &sensor(1.0, 0.0), 6);
     let view = ImageView::new(W, H, &pixels).expect("view");
     let found = detect(&view, &TrackerConfig::default());

@@ -81,7 +81,10 @@ pub fn conrod(centre_uv_px: [f64; 2], px_per_m: f64, rotation_rad: f64) -> Vec<[
         .iter()
         .map(|&[x, y]| {
             let (x, y) = ((x - 0.038) * px_per_m, y * px_per_m);
-            [centre_uv_px[0] + c * x - s * y, centre_uv_px[1] + s * x + c * y]
+            [
+                centre_uv_px[0] + c * x - s * y,
+                centre_uv_px[1] + s * x + c * y,
+            ]
         })
         .collect()
 }

@@ -16,7 +16,10 @@ const RADIUS_PX: f64 = 10.0;
 fn started_with(first: &[[f64; 2]], config: &TrackerConfig, offset: [f64; 2]) -> Tracker {
     let pixels = frame(&discs_at(first, RADIUS_PX), &sensor(2.0, 0.0), 100);
     let view = ImageView::new(W, H, &pixels).expect("view");
-    let predictions: Vec<_> = first.iter().map(|p| Some([p[0] + offset[0], p[1] + offset[1]])).collect();
+    let predictions: Vec<_> = first
+        .iter()
+        .map(|p| Some([p[0] + offset[0], p[1] + offset[1]]))
+        .collect();
     Tracker::initialise(&view, config, &predictions).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -33,7 +36,13 @@ fn step(tracker: &mut Tracker, discs: &[Disc], predictions: &[Option<[f64; 2]>],
 /// Pattern of frame k: from rest, accelerating to `speed` px/frame within
 /// 5 frames, turning 1 deg per frame.
 fn moving(k: usize, speed: f64) -> Vec<[f64; 2]> {
-    let ramp = |k: f64| if k < 5.0 { 0.5 * speed * k * k / 5.0 } else { speed * (k - 2.5) };
+    let ramp = |k: f64| {
+        if k < 5.0 {
+            0.5 * speed * k * k / 5.0
+        } else {
+            speed * (k - 2.5)
+        }
+    };
     let s = ramp(k as f64);
     let centre = [250.0 + 0.8 * s, 250.0 + 0.5 * s];
     conrod(centre, START_PX_PER_M, (k as f64).to_radians())
@@ -67,8 +76,16 @@ fn the_caller_motion_model_follows_camera_self_motion() {
         let truth = moving(k, 25.0);
         // The caller knows the motion (camera self-motion from the joint
         // states) but its rough model is 20 px off.
-        let predictions: Vec<_> = truth.iter().map(|p| Some([p[0] + 20.0, p[1] - 20.0])).collect();
-        step(&mut tracker, &discs_at(&truth, RADIUS_PX), &predictions, 200 + k as u64);
+        let predictions: Vec<_> = truth
+            .iter()
+            .map(|p| Some([p[0] + 20.0, p[1] - 20.0]))
+            .collect();
+        step(
+            &mut tracker,
+            &discs_at(&truth, RADIUS_PX),
+            &predictions,
+            200 + k as u64,
+        );
         for (f, t) in tracker.features().iter().zip(&truth) {
             assert!(f.valid && distance(f.uv_px, *t) < 0.3, "frame {k}: {f:?}");
         }
@@ -91,21 +108,35 @@ fn leave_and_return(with_predictions: bool) {
     for k in 1..=40 {
         let truth = sliding(k);
         let predictions: Vec<_> = if with_predictions {
-            truth.iter().map(|p| Some([p[0] - 15.0, p[1] + 10.0])).collect()
+            truth
+                .iter()
+                .map(|p| Some([p[0] - 15.0, p[1] + 10.0]))
+                .collect()
         } else {
             Vec::new()
         };
-        step(&mut tracker, &discs_at(&truth, RADIUS_PX), &predictions, 300 + k as u64);
+        step(
+            &mut tracker,
+            &discs_at(&truth, RADIUS_PX),
+            &predictions,
+            300 + k as u64,
+        );
         let f = tracker.features()[0];
         let right_edge = truth[0][0] + RADIUS_PX;
         if right_edge > W as f64 + 0.5 {
-            assert!(!f.valid, "frame {k}: disc cut by the frame edge reported valid {f:?}");
+            assert!(
+                !f.valid,
+                "frame {k}: disc cut by the frame edge reported valid {f:?}"
+            );
             was_out = true;
             inside_since = None;
         } else if right_edge < W as f64 - 2.0 {
             let since = *inside_since.get_or_insert(k);
             if was_out && k >= since + 3 {
-                assert!(f.valid, "frame {k}: back in view since frame {since}, still lost");
+                assert!(
+                    f.valid,
+                    "frame {k}: back in view since frame {since}, still lost"
+                );
             }
             if was_out && f.valid && latency.is_none() {
                 latency = Some(k - since);
@@ -141,13 +172,22 @@ fn an_abrupt_reversal_next_to_the_frame_edge_keeps_every_identity() {
     // constant-velocity prediction is 20 px off, and model point 1's lands
     // next to the cut blob of model point 0.
     let at = |k: usize| {
-        let shift = if k <= 12 { 10.0 * k as f64 } else { 10.0 * (24 - k) as f64 };
+        let shift = if k <= 12 {
+            10.0 * k as f64
+        } else {
+            10.0 * (24 - k) as f64
+        };
         conrod([830.0 + shift, 400.0], START_PX_PER_M, 0.0)
     };
     let mut tracker = started(&at(0), &TrackerConfig::default());
     for k in 1..=24 {
         let truth = at(k);
-        step(&mut tracker, &discs_at(&truth, RADIUS_PX), &[], 600 + k as u64);
+        step(
+            &mut tracker,
+            &discs_at(&truth, RADIUS_PX),
+            &[],
+            600 + k as u64,
+        );
         for (f, t) in tracker.features().iter().zip(&truth) {
             if t[0] + RADIUS_PX < W as f64 - 2.0 && f.valid {
                 assert!(distance(f.uv_px, *t) < 0.3, "frame {k}: {f:?} vs {t:?}");
@@ -193,9 +233,15 @@ fn a_feature_hidden_at_the_start_is_picked_up_when_it_appears() {
     // The rough model: 40 px and 20 deg off.
     let rough = conrod([540.0, 360.0], START_PX_PER_M, 0.05);
     let predictions: Vec<_> = rough.iter().copied().map(Some).collect();
-    let mut tracker = Tracker::initialise(&view, &config, &predictions).unwrap_or_else(|e| panic!("{e}"));
+    let mut tracker =
+        Tracker::initialise(&view, &config, &predictions).unwrap_or_else(|e| panic!("{e}"));
     assert!(!tracker.features()[7].valid);
-    step(&mut tracker, &discs_at(&truth, RADIUS_PX), &predictions, 501);
+    step(
+        &mut tracker,
+        &discs_at(&truth, RADIUS_PX),
+        &predictions,
+        501,
+    );
     let f = tracker.features()[7];
     assert!(f.valid && distance(f.uv_px, truth[7]) < 0.3, "{f:?}");
 }
@@ -222,7 +268,35 @@ fn a_hidden_feature_is_not_replaced_by_a_blob_nearby() {
         if hidden {
             assert!(!f.valid, "frame {k}: hidden, yet {f:?}");
         } else {
-            assert!(f.valid && distance(f.uv_px, truth[9]) < 0.3, "frame {k}: {f:?}");
+            assert!(
+                f.valid && distance(f.uv_px, truth[9]) < 0.3,
+                "frame {k}: {f:?}"
+            );
         }
+    }
+}
+
+#[test]
+fn a_window_that_may_not_grow_still_returns() {
+    // search_growth = 1 is valid: the tracker must not retry forever, and
+    // with windows that cannot grow a 12 px/frame start is still followed
+    // from the second frame on.
+    let config = TrackerConfig {
+        search_growth: 1.0,
+        ..TrackerConfig::default()
+    };
+    let mut tracker = started(&moving(0, 12.0), &config);
+    for k in 1..10 {
+        let truth = moving(k, 12.0);
+        step(
+            &mut tracker,
+            &discs_at(&truth, RADIUS_PX),
+            &[],
+            800 + k as u64,
+        );
+    }
+    let truth = moving(9, 12.0);
+    for (f, t) in tracker.features().iter().zip(&truth) {
+        assert!(f.valid && distance(f.uv_px, *t) < 0.3, "{f:?}");
     }
 }

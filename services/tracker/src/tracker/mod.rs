@@ -8,12 +8,10 @@
 //! unambiguous). A feature is valid when its blob was measured whole; cut
 //! by the frame edge it is followed but invalid.
 
-use common::config::TrackerConfig;
-use common::msg::MAX_FEATURES;
+mod start;
 
-use crate::correspond::correspond;
-use crate::detect::detect;
-use crate::error::CorrespondenceError;
+use common::config::TrackerConfig;
+
 use crate::image::ImageView;
 use crate::measure::Rules;
 use crate::predict::{carried, follow_half_px, search_half_px, updated_velocity};
@@ -51,6 +49,10 @@ struct Track {
     snapshot: Vec<Option<[f64; 2]>>,
     /// Got a blob in this frame (and whether it was whole).
     served: Option<bool>,
+    /// This frame's search centre while it has no blob: reported as its
+    /// position if none is found (the previous position stays until then,
+    /// for the velocity).
+    guess_uv_px: Option<[f64; 2]>,
 }
 
 /// Tracks the features of one object model.
@@ -68,145 +70,6 @@ pub struct Tracker {
 }
 
 impl Tracker {
-    /// From the explicit correspondence of `config` when it has one, else by
-    /// detection and correspondence to `predictions` (index = model point).
-    pub fn start(
-        view: &ImageView<'_>,
-        config: &TrackerConfig,
-        predictions: &[Option<[f64; 2]>],
-    ) -> Result<Tracker, CorrespondenceError> {
-        if config.explicit_correspondence.is_empty() {
-            return Tracker::initialise(view, config, predictions);
-        }
-        let explicit: Vec<(usize, [f64; 2])> = config
-            .explicit_correspondence
-            .iter()
-            .map(|e| (e.model_index, [e.u_px, e.v_px]))
-            .collect();
-        Tracker::from_correspondence(view, config, predictions.len(), &explicit)
-    }
-
-    /// Detects the blobs of `view` and matches them to the model points
-    /// whose image positions `predictions` gives (projected with the rough
-    /// model pose; `None` for points not expected in view). Model points
-    /// left unmatched start lost and are searched for in later frames.
-    pub fn initialise(
-        view: &ImageView<'_>,
-        config: &TrackerConfig,
-        predictions: &[Option<[f64; 2]>],
-    ) -> Result<Tracker, CorrespondenceError> {
-        let detections = detect(view, config);
-        let positions: Vec<[f64; 2]> = detections.iter().map(|d| d.uv_px).collect();
-        let c = correspond(&positions, predictions, config)?;
-        let mut tracker = Tracker::empty(config, predictions.len());
-        let mut areas: Vec<f64> = c.matches.iter().flatten().map(|&j| detections[j].area_px).collect();
-        areas.sort_by(f64::total_cmp);
-        let typical_area = areas.get(areas.len() / 2).copied().unwrap_or(0.0);
-        for (i, m) in c.matches.iter().enumerate() {
-            let f = &mut tracker.features[i];
-            match m {
-                Some(j) => {
-                    (f.uv_px, f.area_px, f.valid, f.frames_lost) = (positions[*j], detections[*j].area_px, true, 0);
-                    (tracker.tracks[i].located, tracker.tracks[i].missing) = (true, 0);
-                }
-                None => {
-                    let guess = predictions.get(i).copied().flatten().map(|p| c.transform.apply(p));
-                    (f.uv_px, f.area_px) = (guess.unwrap_or([0.0, 0.0]), typical_area);
-                }
-            }
-        }
-        let seen: Vec<Option<[f64; 2]>> = tracker.features.iter().map(|f| f.valid.then_some(f.uv_px)).collect();
-        for (i, t) in tracker.tracks.iter_mut().enumerate() {
-            t.caller_uv_px = predictions.get(i).copied().flatten();
-            if !tracker.features[i].valid {
-                t.snapshot = seen.clone();
-                let guess = predictions.get(i).copied().flatten().map(|_| tracker.features[i].uv_px);
-                t.snapshot[i] = guess;
-            }
-        }
-        tracker.seen = seen;
-        Ok(tracker)
-    }
-
-    /// Starts from hand-placed positions `(model_index, uv_px)` of some of
-    /// the `model_points` model points: each is looked for in the largest
-    /// window around its position and taken only if unambiguous.
-    pub fn from_correspondence(
-        view: &ImageView<'_>,
-        config: &TrackerConfig,
-        model_points: usize,
-        explicit: &[(usize, [f64; 2])],
-    ) -> Result<Tracker, CorrespondenceError> {
-        if model_points > MAX_FEATURES {
-            let (count, max) = (model_points, MAX_FEATURES);
-            return Err(CorrespondenceError::TooManyModelPoints { count, max });
-        }
-        for (k, &(model_index, _)) in explicit.iter().enumerate() {
-            if model_index >= model_points {
-                let count = model_points;
-                return Err(CorrespondenceError::ExplicitIndexOutOfRange { model_index, count });
-            }
-            if explicit[..k].iter().any(|e| e.0 == model_index) {
-                return Err(CorrespondenceError::ExplicitDuplicate { model_index });
-            }
-        }
-        let mut tracker = Tracker::empty(config, model_points);
-        tracker.search.begin_frame();
-        for &(i, uv) in explicit {
-            tracker.features[i].uv_px = uv;
-            let request = tracker.request(i, uv, 0.5 * config.max_window_px, None);
-            tracker.requests.push(request);
-        }
-        tracker.settle(view, Some(config.ambiguity_ratio));
-        tracker.apply_outcomes();
-        for i in 0..model_points {
-            tracker.finish_frame(i, None);
-        }
-        tracker.seen = tracker.features.iter().map(|f| f.valid.then_some(f.uv_px)).collect();
-        // An explicit point not found is looked for where it was placed,
-        // carried along by the ones that were.
-        for &(i, uv) in explicit {
-            if tracker.tracks[i].served.is_none() {
-                tracker.tracks[i].snapshot.clone_from(&tracker.seen);
-                tracker.tracks[i].snapshot[i] = Some(uv);
-            }
-        }
-        let found = tracker.features.iter().filter(|f| f.valid).count();
-        if found < config.min_features {
-            let (listed, needed) = (explicit.len(), config.min_features);
-            return Err(CorrespondenceError::ExplicitNotFound { found, listed, needed });
-        }
-        Ok(tracker)
-    }
-
-    fn empty(config: &TrackerConfig, model_points: usize) -> Tracker {
-        let feature = |model_index| TrackedFeature {
-            model_index,
-            uv_px: [0.0, 0.0],
-            valid: false,
-            area_px: 0.0,
-            frames_lost: 1,
-        };
-        let track = Track {
-            velocity_px: [0.0, 0.0],
-            located: false,
-            missing: 1,
-            caller_uv_px: None,
-            snapshot: vec![None; model_points],
-            served: None,
-        };
-        Tracker {
-            config: config.clone(),
-            rules: Rules::from_config(config),
-            features: (0..model_points).map(feature).collect(),
-            tracks: vec![track; model_points],
-            search: Search::default(),
-            seen: vec![None; model_points],
-            requests: Vec::new(),
-            outcomes: Vec::new(),
-        }
-    }
-
     /// The features of the last frame, one per model point.
     pub fn features(&self) -> &[TrackedFeature] {
         &self.features
@@ -220,7 +83,11 @@ impl Tracker {
     /// may be shorter or empty) are the caller's model projections for this
     /// frame: the best guess for lost features, and with
     /// `prediction = "caller"` the motion of followed ones.
-    pub fn track(&mut self, view: &ImageView<'_>, predictions: &[Option<[f64; 2]>]) -> &[TrackedFeature] {
+    pub fn track(
+        &mut self,
+        view: &ImageView<'_>,
+        predictions: &[Option<[f64; 2]>],
+    ) -> &[TrackedFeature] {
         let caller = |i: usize| {
             predictions
                 .get(i)
@@ -230,7 +97,7 @@ impl Tracker {
         };
         self.search.begin_frame();
         for t in &mut self.tracks {
-            t.served = None;
+            (t.served, t.guess_uv_px) = (None, None);
         }
         for i in 0..self.features.len() {
             if self.tracks[i].missing == 0 {
@@ -255,13 +122,20 @@ impl Tracker {
         for i in 0..self.features.len() {
             self.finish_frame(i, caller(i));
         }
-        self.seen = (0..self.features.len())
-            .map(|i| self.tracks[i].served.map(|_| self.features[i].uv_px))
-            .collect();
+        self.seen.clear();
+        let found = self.tracks.iter().zip(&self.features);
+        self.seen
+            .extend(found.map(|(t, f)| t.served.map(|_| f.uv_px)));
         &self.features
     }
 
-    fn request(&self, feature: usize, centre_uv_px: [f64; 2], half_px: f64, area_px: Option<f64>) -> Request {
+    fn request(
+        &self,
+        feature: usize,
+        centre_uv_px: [f64; 2],
+        half_px: f64,
+        area_px: Option<f64>,
+    ) -> Request {
         Request {
             feature,
             centre_uv_px,
@@ -286,7 +160,11 @@ impl Tracker {
     /// caller's prediction (its camera self-motion) when so configured.
     fn followed_prediction(&self, i: usize, caller_now: Option<[f64; 2]>) -> [f64; 2] {
         let [u, v] = self.features[i].uv_px;
-        let step = match (self.config.prediction.as_str(), caller_now, self.tracks[i].caller_uv_px) {
+        let step = match (
+            self.config.prediction.as_str(),
+            caller_now,
+            self.tracks[i].caller_uv_px,
+        ) {
             ("caller", Some(now), Some(before)) => [now[0] - before[0], now[1] - before[1]],
             _ => self.tracks[i].velocity_px,
         };
@@ -294,11 +172,16 @@ impl Tracker {
     }
 
     /// Search request of a feature without a blob so far in this frame.
-    fn request_lost(&mut self, i: usize, caller_now: Option<[f64; 2]>, caller: &dyn Fn(usize) -> Option<[f64; 2]>) {
+    fn request_lost(
+        &mut self,
+        i: usize,
+        caller_now: Option<[f64; 2]>,
+        caller: &dyn Fn(usize) -> Option<[f64; 2]>,
+    ) {
         let Some((centre, carriers)) = self.lost_prediction(i, caller_now, caller) else {
             return;
         };
-        self.features[i].uv_px = centre;
+        self.tracks[i].guess_uv_px = Some(centre);
         let t = &self.tracks[i];
         let half = search_half_px(&self.config, self.follow_half(i), t.missing + 1, t.located);
         let area = t.located.then_some(self.features[i].area_px);
@@ -323,22 +206,24 @@ impl Tracker {
         caller: &dyn Fn(usize) -> Option<[f64; 2]>,
     ) -> Option<([f64; 2], usize)> {
         let t = &self.tracks[i];
-        let reference: Vec<Option<[f64; 2]>> = match caller_now {
-            Some(_) => (0..self.features.len()).map(caller).collect(),
-            None if t.missing == 0 => self.seen.clone(),
-            None => t.snapshot.clone(),
+        let reference = |j: usize| match caller_now {
+            Some(_) => caller(j),
+            None if t.missing == 0 => self.seen.get(j).copied().flatten(),
+            None => t.snapshot.get(j).copied().flatten(),
         };
-        let own = caller_now.or(reference.get(i).copied().flatten());
+        let own = caller_now.or(reference(i));
         let (mut from, mut to) = (Vec::new(), Vec::new());
         for j in 0..self.features.len() {
             let valid_now = j != i && self.tracks[j].served == Some(true);
-            if let (true, Some(p)) = (valid_now, reference.get(j).copied().flatten()) {
+            if let (true, Some(p)) = (valid_now, reference(j)) {
                 from.push(p);
                 to.push(self.features[j].uv_px);
             }
         }
         match own {
-            Some(own) if caller_now.is_some() || !from.is_empty() => Some((carried(own, &from, &to), from.len())),
+            Some(own) if caller_now.is_some() || !from.is_empty() => {
+                Some((carried(own, &from, &to), from.len()))
+            }
             _ if t.located => {
                 let [u, v] = self.features[i].uv_px;
                 Some(([u + t.velocity_px[0], v + t.velocity_px[1]], 0))
@@ -357,7 +242,9 @@ impl Tracker {
         }
         let outcomes = &mut self.outcomes;
         self.search
-            .settle(view, &self.rules, ambiguity_ratio, |f, o| outcomes.push((f, o)));
+            .settle(view, &self.rules, ambiguity_ratio, |f, o| {
+                outcomes.push((f, o))
+            });
     }
 
     fn apply_outcomes(&mut self) {
@@ -402,6 +289,9 @@ impl Tracker {
             None => {
                 if t.missing == 0 {
                     t.snapshot.clone_from(&self.seen);
+                }
+                if let Some(guess) = t.guess_uv_px {
+                    f.uv_px = guess;
                 }
                 f.valid = false;
                 f.frames_lost = f.frames_lost.saturating_add(1);
