@@ -7,17 +7,9 @@ use std::time::Duration;
 use cavs_tests::{Proc, config, scratch, unique_ns};
 use common::bus::Bus;
 use common::config::Scenario;
-use common::geometry::rotation_from_zyx;
 use common::msg::{Features, PoseEstimate};
 use common::timing::now_ns;
-use nalgebra::{Isometry3, Translation3, Vector3};
-
-fn isometry(p: &common::msg::Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::from(Vector3::from(p.xyz_m)),
-        rotation_from_zyx(p.zyx_rad),
-    )
-}
+use nalgebra::Isometry3;
 
 /// Runs the pipeline on `scenario` and returns (estimates, features).
 fn run_pipeline(tag: &str, scenario: &Scenario) -> (Vec<PoseEstimate>, Vec<Features>) {
@@ -74,7 +66,7 @@ fn errors(estimates: &[PoseEstimate], truth: &Isometry3<f64>, settle_s: f64) -> 
         .iter()
         .filter(|e| (e.header.origin_ns - t0) as f64 * 1e-9 > settle_s)
     {
-        let est = isometry(&e.b_t_o);
+        let est = e.b_t_o.to_isometry();
         pos = pos.max((est.translation.vector - truth.translation.vector).norm());
         ang = ang.max(est.rotation.angle_to(&truth.rotation));
     }

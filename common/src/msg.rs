@@ -49,6 +49,25 @@ pub struct Pose {
     pub zyx_rad: [f64; 3],
 }
 
+impl Pose {
+    /// The message form of a rigid transform.
+    pub fn from_isometry(t: &nalgebra::Isometry3<f64>) -> Pose {
+        let v = t.translation.vector;
+        Pose {
+            xyz_m: [v.x, v.y, v.z],
+            zyx_rad: crate::geometry::zyx_from_rotation(t.rotation),
+        }
+    }
+
+    /// The rigid transform this message pose denotes.
+    pub fn to_isometry(&self) -> nalgebra::Isometry3<f64> {
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::from(nalgebra::Vector3::from(self.xyz_m)),
+            crate::geometry::rotation_from_zyx(self.zyx_rad),
+        )
+    }
+}
+
 /// Bits of [`JointState::status_flags`].
 pub mod joint_status {
     /// The most recent command was rejected (see `last_rejection`).
@@ -341,6 +360,15 @@ mod tests {
         write_text(&mut field, &long);
         let back = read_text(&field);
         assert!(back.len() < TEXT_BYTES && back.chars().all(|c| c == 'é'));
+    }
+
+    #[test]
+    fn poses_round_trip_through_the_message_form() {
+        let t = crate::geometry::pose_from_spec([0.1, -0.2, 0.3], "Rz(30) Ry(-20) Rx(10)")
+            .expect("pose");
+        let back = Pose::from_isometry(&t).to_isometry();
+        assert!((back.translation.vector - t.translation.vector).norm() < 1e-15);
+        assert!(back.rotation.angle_to(&t.rotation) < 1e-12);
     }
 
     #[test]

@@ -8,7 +8,6 @@ use clap::Parser;
 use common::bus::{Bus, install_shutdown_handler, shutdown_requested};
 use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::Scenario;
-use common::geometry::zyx_from_rotation;
 use common::msg::{JointCommand, JointState, Pose, SimTruth, joint_status, process_state};
 use common::robot::ArmModel;
 use common::timing::{now_ns, sleep_until_ns, try_enable_realtime};
@@ -19,14 +18,6 @@ use sim::plant::{DriveParams, PidGains, Plant};
 const SHUTDOWN_BRAKE_TIMEOUT_S: f64 = 10.0;
 /// Rate of `{ns}/sim/truth` (DESIGN §4), Hz.
 const TRUTH_RATE_HZ: f64 = 100.0;
-
-fn pose_msg(t: &nalgebra::Isometry3<f64>) -> Pose {
-    let v = t.translation.vector;
-    Pose {
-        xyz_m: [v.x, v.y, v.z],
-        zyx_rad: zyx_from_rotation(t.rotation),
-    }
-}
 
 /// The 1 kHz joint server with a simulated CRS A465.
 #[derive(Debug, Parser)]
@@ -221,8 +212,8 @@ fn main() {
             let b_t_c = arm.camera_pose(&q, &true_e_t_c);
             let published = truth_pub.publish_with(0, |t| {
                 t.q_rad = q;
-                t.b_t_c = pose_msg(&b_t_c);
-                t.b_t_o = pose_msg(&true_b_t_o);
+                t.b_t_c = Pose::from_isometry(&b_t_c);
+                t.b_t_o = Pose::from_isometry(&true_b_t_o);
                 // Distances come with the collision geometry (dcc issue).
                 t.clearance_m = f64::NAN;
             });

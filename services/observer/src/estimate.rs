@@ -1,19 +1,9 @@
 //! The observer state as the `{ns}/vision/pose` payload (DESIGN §4).
 
-use common::geometry::zyx_from_rotation;
 use common::msg::{Pose, PoseEstimate};
 use nalgebra::Isometry3;
 
 use crate::state::{STATE_DIM, StateMatrix, StateVector, angles, c_t_o, translation};
-
-/// A message pose (xyz + z-y-x angles) of a transform.
-pub fn pose_msg(t: &Isometry3<f64>) -> Pose {
-    let v = t.translation.vector;
-    Pose {
-        xyz_m: [v.x, v.y, v.z],
-        zyx_rad: zyx_from_rotation(t.rotation),
-    }
-}
 
 /// Fills everything of `out` but its header: cTo from the state (its own
 /// angles, matching the covariance), the object twist, the row-major
@@ -39,7 +29,7 @@ pub fn fill(
             out.covariance[i * STATE_DIM + j] = p[(i, j)];
         }
     }
-    out.b_t_o = pose_msg(&(b_t_c * c_t_o(x)));
+    out.b_t_o = Pose::from_isometry(&(b_t_c * c_t_o(x)));
     out.features_used = u32::try_from(features_used).unwrap_or(u32::MAX);
     out.valid = u32::from(valid);
 }

@@ -15,7 +15,6 @@ use common::bus::{Bus, SHUTDOWN_POLL, install_shutdown_handler, shutdown_request
 use common::camera::CameraIntrinsics;
 use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::{Scenario, load_toml};
-use common::geometry::rotation_from_zyx;
 use common::image_io::read_grey_png;
 use common::msg::{Features, ImageFrame, Joints, PoseEstimate, process_state};
 use common::reference::{
@@ -23,7 +22,7 @@ use common::reference::{
 };
 use common::robot::ArmModel;
 use common::timing::now_ns;
-use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use nalgebra::{Isometry3, Point3};
 use tracker::{ImageView, Tracker, fill_features};
 
 /// Feature tracker on the camera frames.
@@ -151,13 +150,6 @@ fn track_reference(scenario: &Scenario, model: &Model, png: &Path, out: &Path) {
     );
 }
 
-fn pose_isometry(p: &common::msg::Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::from(Vector3::from(p.xyz_m)),
-        rotation_from_zyx(p.zyx_rad),
-    )
-}
-
 /// The frame loop.
 fn stream(args: &Args, scenario: &Scenario, model: &Model) {
     let fail = |e: &dyn std::fmt::Display| -> ! { fatal("tracker", e) };
@@ -185,7 +177,7 @@ fn stream(args: &Args, scenario: &Scenario, model: &Model) {
             Err(e) => fail(&e),
         }
         if let Ok(Some(p)) = poses.latest().map(|p| p.filter(|p| p.valid != 0)) {
-            b_t_o = pose_isometry(&p.b_t_o);
+            b_t_o = p.b_t_o.to_isometry();
         }
         let _ = frames.listener().try_wait(|_| {});
         // Every frame in order: the buffer holds a few, none is skipped.
