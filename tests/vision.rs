@@ -84,6 +84,30 @@ fn vision_pipeline_tracks_the_truth_through_the_demo_motion_without_losing_frame
     let truth = scenario.truth.object_pose.to_isometry().expect("pose");
     let (estimates, features) = run_pipeline("vis", &scenario);
     assert!(estimates.len() > 300, "only {} estimates", estimates.len());
+    let seqs: Vec<u64> = features.iter().map(|f| f.frame_seq).collect();
+    let gaps: Vec<&[u64]> = seqs.windows(2).filter(|w| w[1] != w[0] + 1).collect();
+    assert!(
+        gaps.is_empty(),
+        "frames lost between camera and tracker: {gaps:?}"
+    );
+    let valid_in = |f: &Features| {
+        f.items[..f.count as usize]
+            .iter()
+            .filter(|i| i.valid != 0)
+            .count()
+    };
+    let short: Vec<(u64, usize)> = features
+        .iter()
+        .map(|f| (f.frame_seq, valid_in(f)))
+        .filter(|(_, n)| *n < 10)
+        .collect();
+    println!("frames with lost features (seq, valid): {short:?}");
+    let valid: usize = features.iter().map(valid_in).sum();
+    assert!(
+        valid as f64 >= 0.99 * (10 * features.len()) as f64,
+        "features lost: {valid} of {}",
+        10 * features.len()
+    );
     let (pos, ang) = errors(&estimates, &truth, 3.0);
     println!(
         "calibrated: max bTo error after 3 s: {:.2} mm, {:.3} deg over {} estimates",
@@ -96,24 +120,5 @@ fn vision_pipeline_tracks_the_truth_through_the_demo_motion_without_losing_frame
         ang <= 1f64.to_radians(),
         "angle error {} deg",
         ang.to_degrees()
-    );
-    let seqs: Vec<u64> = features.iter().map(|f| f.frame_seq).collect();
-    assert!(
-        seqs.windows(2).all(|w| w[1] == w[0] + 1),
-        "frames lost between camera and tracker: {seqs:?}"
-    );
-    let valid: usize = features
-        .iter()
-        .map(|f| {
-            f.items[..f.count as usize]
-                .iter()
-                .filter(|i| i.valid != 0)
-                .count()
-        })
-        .sum();
-    assert!(
-        valid as f64 >= 0.99 * (10 * features.len()) as f64,
-        "features lost: {valid} of {}",
-        10 * features.len()
     );
 }

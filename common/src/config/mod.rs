@@ -1,6 +1,8 @@
 //! Scenario configuration: strict TOML, validated, with errors that name the
 //! file, the key and what was expected (DESIGN §5, §9).
 
+mod collision;
+mod mpc;
 mod observer;
 mod render;
 mod schema;
@@ -11,6 +13,8 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
 
+pub use collision::CollisionConfig;
+pub use mpc::MpcConfig;
 pub use observer::ObserverConfig;
 pub use render::RenderConfig;
 pub use schema::*;

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{ObserverConfig, RenderConfig, TrackerConfig};
+use super::{CollisionConfig, MpcConfig, ObserverConfig, RenderConfig, TrackerConfig};
 use crate::camera::CameraIntrinsics;
 use crate::msg::Joints;
 
@@ -143,6 +143,11 @@ pub struct Model {
     pub tracker: TrackerConfig,
     #[serde(default)]
     pub observer: ObserverConfig,
+    /// Robot and obstacle geometry the collision service believes.
+    #[serde(default)]
+    pub collision: CollisionConfig,
+    #[serde(default)]
+    pub mpc: MpcConfig,
 }
 
 /// Damped least-squares inverse, thesis Appendix C (C.3).

@@ -278,6 +278,8 @@ impl Scenario {
         c.range("model.dls.eps", m.dls.eps, 0.0, 10.0, true)?;
         m.tracker.validate(file, "model.tracker")?;
         m.observer.validate(file, "model.observer")?;
+        m.collision.validate(file, "model.collision")?;
+        m.mpc.validate(file, "model.mpc")?;
 
         c.pose("teach.camera_in_object", &self.teach.camera_in_object)?;
         for (i, w) in self.demo.waypoints.iter().enumerate() {

@@ -1,0 +1,165 @@
+//! MPC visual servo controller tuning ([model.mpc], thesis 6.4, 6.9.1).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::ConfigError;
+use super::validate::Checker;
+
+/// MPC visual servo controller tuning ([model.mpc], thesis 6.4, 6.9.1).
+///
+/// Defaults are the experiment values of 6.9.1 (Np = 10, Nc = 1,
+/// dt = 0.1 s, Q = I, W = 10 000 I); the 6.5 simulation used Np = 5,
+/// dt = 10 ms and W = 2 500 I.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MpcConfig {
+    /// Prediction horizon Np (eq. 6.24): predicted steps q(1|k)..q(Np|k).
+    pub horizon_np: u32,
+    /// Control horizon Nc <= Np: free joint positions q(1|k)..q(Nc|k); past
+    /// Nc the last joint velocity is held (DESIGN §8).
+    pub horizon_nc: u32,
+    /// Controller time step delta_t (eq. 6.12), s; also the re-planning period.
+    pub dt_s: f64,
+    /// Q = q_weight I on the predicted pixel errors (eq. 6.24), 1/px^2.
+    pub q_weight: f64,
+    /// W = w_weight I on the predicted joint velocities qdot(i|k) in rad/s
+    /// (eq. 6.24), 1/(rad/s)^2.
+    pub w_weight: f64,
+    /// SQP iterations per control step (each one QP).
+    pub sqp_max_iterations: u32,
+    /// Field-of-view margin inside the image border (eqs. 6.18, 6.19), px.
+    pub fov_margin_px: f64,
+    /// Exact L1 penalty per px of FOV violation per prediction step (elastic
+    /// FOV rows, DESIGN §8); large against the image cost.
+    pub fov_slack_penalty: f64,
+    /// The task is finished when the RMS pixel error stays below this, px.
+    pub convergence_rms_px: f64,
+    /// ... for this long, s.
+    pub convergence_hold_s: f64,
+    /// Refresh the model's bTo from the EKF each step (DESIGN §8). `false` is
+    /// the thesis-pure mode: rough pose + image-offset correction only.
+    pub refresh_pose_from_observer: bool,
+    /// Stop commanding motion when no features arrived for this long, s.
+    pub vision_timeout_s: f64,
+}
+
+impl Default for MpcConfig {
+    fn default() -> Self {
+        MpcConfig {
+            horizon_np: 10,
+            horizon_nc: 1,
+            dt_s: 0.1,
+            q_weight: 1.0,
+            w_weight: 10_000.0,
+            sqp_max_iterations: 3,
+            fov_margin_px: 20.0,
+            fov_slack_penalty: 1e6,
+            convergence_rms_px: 0.5,
+            convergence_hold_s: 1.0,
+            refresh_pose_from_observer: true,
+            vision_timeout_s: 0.5,
+        }
+    }
+}
+
+impl MpcConfig {
+    /// Range checks; `key` is the table's dotted path for error messages.
+    pub fn validate(&self, file: &Path, key: &str) -> Result<(), ConfigError> {
+        let c = Checker::new(file);
+        let k = |name: &str| format!("{key}.{name}");
+        c.range(
+            &k("horizon_np"),
+            f64::from(self.horizon_np),
+            1.0,
+            100.0,
+            false,
+        )?;
+        c.range(
+            &k("horizon_nc"),
+            f64::from(self.horizon_nc),
+            1.0,
+            f64::from(self.horizon_np),
+            false,
+        )?;
+        c.range(&k("dt_s"), self.dt_s, 0.0, 10.0, true)?;
+        c.range(&k("q_weight"), self.q_weight, 0.0, 1e6, true)?;
+        c.range(&k("w_weight"), self.w_weight, 0.0, 1e9, false)?;
+        c.range(
+            &k("sqp_max_iterations"),
+            f64::from(self.sqp_max_iterations),
+            1.0,
+            100.0,
+            false,
+        )?;
+        c.range(&k("fov_margin_px"), self.fov_margin_px, 0.0, 300.0, false)?;
+        c.range(
+            &k("fov_slack_penalty"),
+            self.fov_slack_penalty,
+            0.0,
+            1e12,
+            true,
+        )?;
+        c.range(
+            &k("convergence_rms_px"),
+            self.convergence_rms_px,
+            0.0,
+            100.0,
+            true,
+        )?;
+        c.range(
+            &k("convergence_hold_s"),
+            self.convergence_hold_s,
+            0.0,
+            60.0,
+            false,
+        )?;
+        c.range(
+            &k("vision_timeout_s"),
+            self.vision_timeout_s,
+            0.0,
+            60.0,
+            true,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_toml_round_trips() {
+        let d = MpcConfig::default();
+        assert!(d.validate(Path::new("x.toml"), "model.mpc").is_ok());
+        let text = "horizon_np = 10\nhorizon_nc = 1\ndt_s = 0.1\nq_weight = 1.0\n\
+            w_weight = 10000.0\nsqp_max_iterations = 3\nfov_margin_px = 20.0\n\
+            fov_slack_penalty = 1e6\nconvergence_rms_px = 0.5\nconvergence_hold_s = 1.0\n\
+            refresh_pose_from_observer = true\nvision_timeout_s = 0.5\n";
+        let parsed: MpcConfig = toml::from_str(text).expect("parses");
+        assert_eq!(parsed, d);
+        assert!(toml::from_str::<MpcConfig>(&format!("{text}bogus = 1\n")).is_err());
+    }
+
+    #[test]
+    fn rejects_nc_above_np_and_bad_dt() {
+        let file = Path::new("x.toml");
+        let bad = MpcConfig {
+            horizon_nc: 11,
+            ..MpcConfig::default()
+        };
+        let e = bad.validate(file, "model.mpc").expect_err("nc > np");
+        assert!(format!("{e}").contains("model.mpc.horizon_nc"), "{e}");
+        let bad = MpcConfig {
+            dt_s: 0.0,
+            ..MpcConfig::default()
+        };
+        assert!(bad.validate(file, "model.mpc").is_err());
+        let bad = MpcConfig {
+            fov_slack_penalty: f64::NAN,
+            ..MpcConfig::default()
+        };
+        assert!(bad.validate(file, "model.mpc").is_err());
+    }
+}

@@ -1,0 +1,332 @@
+//! The MPC visual servo control law (6.4): per control step, a bounded SQP
+//! over q(1|k)..q(Nc|k) with Clarabel subproblems, a merit line search and a
+//! warm start from the shifted previous solution.
+
+use common::config::MpcConfig;
+use common::robot::JointVector;
+use nalgebra::Isometry3;
+
+use crate::cost::{FovBox, StepProblem, flatten, unflatten};
+use crate::error::MpcError;
+use crate::finish::rms_px;
+use crate::horizon::Horizon;
+use crate::prediction::PredictionModel;
+use crate::qp::{self, HardBounds};
+
+/// Extra joint bounds for every predicted q(i|k), e.g. the DCC box (eq. 6.62).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointBox {
+    pub q_min_rad: JointVector,
+    pub q_max_rad: JointVector,
+}
+
+/// What one control step k needs.
+#[derive(Clone, Copy)]
+pub struct StepInputs<'a> {
+    /// q_k = q(0|k), rad.
+    pub q_rad: JointVector,
+    /// p_k per model point, px; `None` for a feature lost at k.
+    pub measured_px: &'a [Option<[f64; 2]>],
+    /// p_d per model point, px.
+    pub desired_px: &'a [[f64; 2]],
+    /// The model's bTo: refreshed from the observer, or the rough pose.
+    pub b_t_o: &'a Isometry3<f64>,
+    /// Optional extra box for every q(i|k) (DCC, eq. 6.62).
+    pub extra_bounds: Option<&'a JointBox>,
+    /// Time budget: returns true once no further SQP iteration may start.
+    pub deadline_passed: Option<&'a dyn Fn() -> bool>,
+}
+
+/// Which constraint kinds bind at the returned plan.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ActiveConstraints {
+    pub joint_limit: bool,
+    pub velocity_limit: bool,
+    pub extra_bounds: bool,
+    /// A predicted feature within 0.5 px of the FOV margin or beyond.
+    pub fov: bool,
+    /// The plan violates the FOV margin (elastic slack in use).
+    pub fov_slack: bool,
+}
+
+/// The plan of one control step.
+#[derive(Debug, Clone)]
+pub struct StepOutput {
+    /// q(1|k): the next joint target, rad.
+    pub q_target_rad: JointVector,
+    /// Planned velocity on arrival, qdot(1|k) (qdot(0|k) if Np = 1), rad/s.
+    pub qd_target_rad_s: JointVector,
+    /// q(1|k)..q(Np|k), for the DCC check.
+    pub predicted_q_rad: Vec<JointVector>,
+    /// C of eq. 6.24 at the plan.
+    pub cost: f64,
+    /// Largest FOV-margin violation of the plan over the horizon, px.
+    pub fov_violation_px: f64,
+    /// SQP iterations that improved the plan.
+    pub iterations: u32,
+    pub active: ActiveConstraints,
+    /// RMS of |p_k - p_d| over the measured features, px.
+    pub rms_px: f64,
+}
+
+/// MPC controller state: model, tuning and the previous plan.
+#[derive(Debug, Clone)]
+pub struct MpcController {
+    model: PredictionModel,
+    horizon: Horizon,
+    config: MpcConfig,
+    qd_max_rad_s: JointVector,
+    previous: Option<(JointVector, Vec<JointVector>)>,
+}
+
+/// Slack on the hard bounds when checking a warm start or q_k, rad, rad/s.
+const FEAS_TOL: f64 = 1e-9;
+/// SQP stops once an iteration improves the merit by less than this fraction.
+const SQP_RELATIVE_GAIN_STOP: f64 = 1e-3;
+
+impl MpcController {
+    /// `qd_max_rad_s`: velocity limits in force (Table 6.3 x scale).
+    pub fn new(
+        config: &MpcConfig,
+        model: PredictionModel,
+        qd_max_rad_s: JointVector,
+    ) -> Result<Self, MpcError> {
+        let horizon = Horizon::new(
+            config.horizon_np as usize,
+            config.horizon_nc as usize,
+            config.dt_s,
+        )
+        .ok_or_else(|| MpcError::InvalidConfig("need 1 <= Nc <= Np and dt_s > 0".into()))?;
+        if !qd_max_rad_s.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return Err(MpcError::InvalidConfig("qd_max_rad_s must be > 0".into()));
+        }
+        if model.is_empty() {
+            return Err(MpcError::InvalidConfig("no model points".into()));
+        }
+        Ok(MpcController {
+            model,
+            horizon,
+            config: config.clone(),
+            qd_max_rad_s,
+            previous: None,
+        })
+    }
+
+    pub fn horizon(&self) -> &Horizon {
+        &self.horizon
+    }
+
+    pub fn model(&self) -> &PredictionModel {
+        &self.model
+    }
+
+    /// Forget the previous plan (no warm start at the next step).
+    pub fn reset(&mut self) {
+        self.previous = None;
+    }
+
+    /// One control step k: plan q(1|k)..q(Np|k) and return the next target.
+    pub fn step(&mut self, inputs: &StepInputs<'_>) -> Result<StepOutput, MpcError> {
+        let n = self.model.len();
+        check_len("measured_px", inputs.measured_px.len(), n)?;
+        check_len("desired_px", inputs.desired_px.len(), n)?;
+        let q_k = inputs.q_rad;
+        if !q_k.iter().all(|v| v.is_finite()) {
+            return Err(MpcError::NonFinite("q_rad"));
+        }
+        let finite = |p: &[f64; 2]| p.iter().all(|v| v.is_finite());
+        if !inputs.measured_px.iter().flatten().all(finite) {
+            return Err(MpcError::NonFinite("measured_px"));
+        }
+        if !inputs.desired_px.iter().all(finite) {
+            return Err(MpcError::NonFinite("desired_px"));
+        }
+        let bounds = self.hard_bounds(inputs.extra_bounds);
+        if let Some(joint) = (0..6).find(|&r| {
+            !(q_k[r] >= bounds.q_lo_rad[r] - FEAS_TOL && q_k[r] <= bounds.q_hi_rad[r] + FEAS_TOL)
+        }) {
+            return Err(MpcError::StartOutsideBounds { joint });
+        }
+        let p_qk = self
+            .model
+            .features(&q_k, inputs.b_t_o)
+            .ok_or(MpcError::ModelPointBehindCamera)?;
+        // eps = p(q) - p_d + (p_k - p(q_k)) = p(q) - target (DESIGN §8 erratum).
+        let target_px: Vec<Option<[f64; 2]>> = inputs
+            .measured_px
+            .iter()
+            .zip(inputs.desired_px)
+            .zip(&p_qk)
+            .map(|((m, d), p0)| m.map(|m| [d[0] - m[0] + p0[0], d[1] - m[1] + p0[1]]))
+            .collect();
+        let rms = rms_px(inputs.measured_px, inputs.desired_px).ok_or(MpcError::NoFeatures)?;
+        let margin = self.config.fov_margin_px;
+        let problem = StepProblem {
+            horizon: &self.horizon,
+            model: &self.model,
+            b_t_o: inputs.b_t_o,
+            q_k,
+            target_px,
+            q_weight: self.config.q_weight,
+            w_weight: self.config.w_weight,
+            fov: FovBox {
+                u_min_px: margin,
+                u_max_px: f64::from(self.model.camera.width_px) - margin,
+                v_min_px: margin,
+                v_max_px: f64::from(self.model.camera.height_px) - margin,
+            },
+            fov_penalty: self.config.fov_slack_penalty,
+        };
+        let (mut x, mut merit) = self.start(&problem, &bounds);
+        let mut iterations = 0;
+        for it in 0..self.config.sqp_max_iterations {
+            if it > 0 && inputs.deadline_passed.is_some_and(|f| f()) {
+                break;
+            }
+            let Some(lin) = problem.linearise(&x) else {
+                break;
+            };
+            let d = match qp::solve(&problem, &lin, &bounds) {
+                Ok(d) => d,
+                Err(e) if it == 0 => return Err(MpcError::Solver(e)),
+                Err(_) => break,
+            };
+            let x0 = flatten(&x);
+            let accepted = [1.0, 0.5, 0.25, 0.125].into_iter().find_map(|alpha| {
+                let cand = unflatten(&(&x0 + alpha * &d));
+                let m = problem.merit(&cand);
+                (m < merit).then_some((cand, m))
+            });
+            let Some((cand, m)) = accepted else { break };
+            let gain = merit - m;
+            x = cand;
+            merit = m;
+            iterations += 1;
+            if gain <= SQP_RELATIVE_GAIN_STOP * merit.abs() || d.amax() < 1e-10 {
+                break;
+            }
+        }
+        let out = self.output(
+            &problem,
+            &x,
+            &bounds,
+            inputs.extra_bounds.is_some(),
+            iterations,
+            rms,
+        );
+        self.previous = Some((q_k, x));
+        Ok(out)
+    }
+
+    fn hard_bounds(&self, extra: Option<&JointBox>) -> HardBounds {
+        let lim = self.model.arm.limits();
+        let mut b = HardBounds {
+            q_lo_rad: lim.q_min_rad,
+            q_hi_rad: lim.q_max_rad,
+            qd_max_rad_s: self.qd_max_rad_s,
+        };
+        if let Some(e) = extra {
+            for r in 0..6 {
+                b.q_lo_rad[r] = b.q_lo_rad[r].max(e.q_min_rad[r]);
+                b.q_hi_rad[r] = b.q_hi_rad[r].min(e.q_max_rad[r]);
+            }
+        }
+        b
+    }
+
+    /// The better (by merit) of holding still and the shifted previous plan,
+    /// if that satisfies the hard bounds.
+    fn start(&self, problem: &StepProblem<'_>, b: &HardBounds) -> (Vec<JointVector>, f64) {
+        let hold = vec![problem.q_k; self.horizon.nc()];
+        let hold_merit = problem.merit(&hold);
+        let warm = self
+            .previous
+            .as_ref()
+            .map(|(q_prev, x_prev)| self.horizon.shifted(q_prev, x_prev));
+        match warm.filter(|w| self.feasible(&problem.q_k, w, b)) {
+            Some(w) => {
+                let m = problem.merit(&w);
+                if m < hold_merit {
+                    (w, m)
+                } else {
+                    (hold, hold_merit)
+                }
+            }
+            None => (hold, hold_merit),
+        }
+    }
+
+    fn feasible(&self, q_k: &JointVector, x: &[JointVector], b: &HardBounds) -> bool {
+        let pos_ok = self.horizon.positions(q_k, x).iter().all(|q| {
+            (0..6).all(|r| q[r] >= b.q_lo_rad[r] - FEAS_TOL && q[r] <= b.q_hi_rad[r] + FEAS_TOL)
+        });
+        let vel = self.horizon.velocities(q_k, x);
+        let vel_ok = vel[..self.horizon.distinct_velocities()]
+            .iter()
+            .all(|v| (0..6).all(|r| v[r].abs() <= b.qd_max_rad_s[r] + FEAS_TOL));
+        pos_ok && vel_ok
+    }
+
+    fn output(
+        &self,
+        problem: &StepProblem<'_>,
+        x: &[JointVector],
+        b: &HardBounds,
+        has_extra: bool,
+        iterations: u32,
+        rms: f64,
+    ) -> StepOutput {
+        let h = &self.horizon;
+        let positions = h.positions(&problem.q_k, x);
+        let velocities = h.velocities(&problem.q_k, x);
+        let lim = self.model.arm.limits();
+        let tol = 1e-6;
+        let mut active = ActiveConstraints::default();
+        let mut fov_violation_px = 0.0_f64;
+        for q in &positions {
+            for (r, qr) in q.iter().enumerate() {
+                let at_lo = *qr <= b.q_lo_rad[r] + tol;
+                let at_hi = *qr >= b.q_hi_rad[r] - tol;
+                let limit_lo = (b.q_lo_rad[r] - lim.q_min_rad[r]).abs() < 1e-12;
+                let limit_hi = (b.q_hi_rad[r] - lim.q_max_rad[r]).abs() < 1e-12;
+                active.joint_limit |= (at_lo && limit_lo) || (at_hi && limit_hi);
+                active.extra_bounds |= has_extra && ((at_lo && !limit_lo) || (at_hi && !limit_hi));
+            }
+            if let Some(p) = self.model.features(q, problem.b_t_o) {
+                let v = problem.fov.violation_px(&p);
+                let near = p.iter().any(|[u, w]| {
+                    (u - problem.fov.u_min_px).min(problem.fov.u_max_px - u) < 0.5
+                        || (w - problem.fov.v_min_px).min(problem.fov.v_max_px - w) < 0.5
+                });
+                active.fov |= near;
+                fov_violation_px = fov_violation_px.max(v);
+            }
+        }
+        active.fov_slack = fov_violation_px > 1e-3;
+        active.velocity_limit = velocities[..h.distinct_velocities()]
+            .iter()
+            .any(|v| (0..6).any(|r| v[r].abs() >= b.qd_max_rad_s[r] * (1.0 - 1e-6)));
+        StepOutput {
+            q_target_rad: positions[0],
+            qd_target_rad_s: velocities[1.min(h.np() - 1)],
+            cost: problem.cost(x).unwrap_or(f64::INFINITY),
+            predicted_q_rad: positions,
+            fov_violation_px,
+            iterations,
+            active,
+            rms_px: rms,
+        }
+    }
+}
+
+fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), MpcError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(MpcError::DimensionMismatch {
+            what,
+            got,
+            expected,
+        })
+    }
+}

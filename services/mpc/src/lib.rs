@@ -1,0 +1,27 @@
+//! MPC visual servo controller (thesis 6.2-6.5, 6.8): a pure library.
+//!
+//! Per control step k, [`MpcController::step`] minimises eq. 6.24 over the
+//! joint positions q(1|k)..q(Nc|k) (velocity held past Nc) by a bounded SQP:
+//! each iteration linearises the predicted features with the analytic pixel
+//! Jacobians, solves a Clarabel QP with hard joint-position, joint-velocity
+//! and optional DCC box rows (6.16, 6.17, 6.62) and elastic FOV rows
+//! (6.18, 6.19, exact L1 slack), and line-searches the elastic merit.
+//! No I/O, no clocks: the time budget is a caller's closure.
+
+mod controller;
+mod cost;
+mod error;
+mod finish;
+mod horizon;
+mod prediction;
+mod qp;
+
+#[cfg(test)]
+mod tests;
+
+pub use controller::{ActiveConstraints, JointBox, MpcController, StepInputs, StepOutput};
+pub use cost::FovBox;
+pub use error::MpcError;
+pub use finish::{FinishDetector, rms_px};
+pub use horizon::Horizon;
+pub use prediction::{FeatureJacobians, PredictionModel};

@@ -1,0 +1,6 @@
+//! Tests on the thesis 6.5 simulation setting (kinematic plant).
+
+mod closed_loop;
+mod gradient;
+mod inputs;
+mod scenario;
