@@ -10,5 +10,6 @@ pub mod image_io;
 pub mod msg;
 pub mod reference;
 pub mod robot;
+pub mod thesis;
 pub mod timing;
 pub mod trajectory;

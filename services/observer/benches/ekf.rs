@@ -18,18 +18,7 @@ use rand_distr::{Distribution, Normal};
 
 const UPDATES: usize = 10_000;
 const PNP_SOLVES: usize = 1_000;
-const CONROD_M: [[f64; 3]; 10] = [
-    [0.076, 0.031, 0.0],
-    [0.064, 0.031, -0.003],
-    [0.058, 0.015, 0.0],
-    [0.054, 0.0, 0.0],
-    [0.058, -0.015, 0.0],
-    [0.064, -0.031, -0.003],
-    [0.076, -0.031, 0.0],
-    [0.037, 0.0, -0.008],
-    [0.019, 0.0, -0.008],
-    [0.0, 0.0, -0.008],
-];
+const CONROD_M: [[f64; 3]; 10] = common::thesis::CONROD_POINTS_M;
 
 /// Noisy (2 px) conrod features at `c_t_o`, one frame per entry.
 fn frames(

@@ -7,18 +7,7 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 
 /// Conrod feature points, object frame, m (thesis Table 6.4).
-pub const CONROD_M: [[f64; 3]; 10] = [
-    [0.076, 0.031, 0.0],
-    [0.064, 0.031, -0.003],
-    [0.058, 0.015, 0.0],
-    [0.054, 0.0, 0.0],
-    [0.058, -0.015, 0.0],
-    [0.064, -0.031, -0.003],
-    [0.076, -0.031, 0.0],
-    [0.037, 0.0, -0.008],
-    [0.019, 0.0, -0.008],
-    [0.0, 0.0, -0.008],
-];
+pub const CONROD_M: [[f64; 3]; 10] = common::thesis::CONROD_POINTS_M;
 
 pub fn conrod_points() -> Vec<Point3<f64>> {
     CONROD_M.iter().map(|p| Point3::from(*p)).collect()

@@ -28,18 +28,7 @@ pub fn estimated_b_t_o() -> Isometry3<f64> {
 }
 
 pub fn model() -> PredictionModel {
-    let pts = [
-        [0.076, 0.031, 0.0],
-        [0.064, 0.031, -0.003],
-        [0.058, 0.015, 0.0],
-        [0.054, 0.0, 0.0],
-        [0.058, -0.015, 0.0],
-        [0.064, -0.031, -0.003],
-        [0.076, -0.031, 0.0],
-        [0.037, 0.0, -0.008],
-        [0.019, 0.0, -0.008],
-        [0.0, 0.0, -0.008],
-    ];
+    let pts = common::thesis::CONROD_POINTS_M;
     PredictionModel {
         arm: ArmModel::crs_a465(),
         camera: CameraIntrinsics::thesis_xc_hr70(),
