@@ -9,6 +9,11 @@
 //! (DESIGN §8).
 
 use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
+use serde_big_array::BigArray;
+
+mod control;
+pub use control::*;
 
 /// Number of robot joints.
 pub const JOINTS: usize = 6;
@@ -27,7 +32,18 @@ pub const TEXT_BYTES: usize = 160;
 pub type Joints = [f64; JOINTS];
 
 /// Present at the start of every payload.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, PlacementDefault)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    ZeroCopySend,
+    Serialize,
+    Deserialize,
+    PlacementDefault,
+)]
 #[type_name("cavs::Header")]
 #[repr(C)]
 pub struct Header {
@@ -41,7 +57,9 @@ pub struct Header {
 
 /// A rigid pose: `xyz_m` is the child frame's origin in the parent frame,
 /// `zyx_rad` = (phi, alpha, psi) with R = Rz(phi) Ry(alpha) Rx(psi).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, PlacementDefault)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, PlacementDefault,
+)]
 #[type_name("cavs::Pose")]
 #[repr(C)]
 pub struct Pose {
@@ -117,7 +135,7 @@ pub mod rejection {
 }
 
 /// `{ns}/robot/joint_state`, 1 kHz, joint-server -> all.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::JointState")]
 #[repr(C)]
 pub struct JointState {
@@ -154,7 +172,7 @@ pub struct JointState {
 ///
 /// Starts a quintic from the current reference (q, qd, qdd) that reaches
 /// (`q_target_rad`, `qd_target_rad_s`, 0) after `duration_s` (DESIGN §8).
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::JointCommand")]
 #[repr(C)]
 pub struct JointCommand {
@@ -182,7 +200,9 @@ pub struct ImageFrame {
 }
 
 /// One tracked image feature.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, PlacementDefault)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, PlacementDefault,
+)]
 #[type_name("cavs::Feature")]
 #[repr(C)]
 pub struct Feature {
@@ -195,7 +215,7 @@ pub struct Feature {
 }
 
 /// `{ns}/vision/features`, 30 Hz, tracker -> observer, controller.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::Features")]
 #[repr(C)]
 pub struct Features {
@@ -214,7 +234,7 @@ pub struct Features {
 }
 
 /// `{ns}/vision/pose`, 30 Hz, observer -> controller (EKF, thesis ch. 4).
-#[derive(Debug, Clone, Copy, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::PoseEstimate")]
 #[repr(C)]
 pub struct PoseEstimate {
@@ -224,6 +244,7 @@ pub struct PoseEstimate {
     /// Object twist in the base frame: (v m/s, omega rad/s).
     pub object_twist_base: [f64; 6],
     /// 12x12 state covariance, row-major, state order (xyz, zyx, v, omega).
+    #[serde(with = "BigArray")]
     pub covariance: [f64; 144],
     /// Object pose in the base frame through the measured joint state, bTo.
     pub b_t_o: Pose,
@@ -234,7 +255,7 @@ pub struct PoseEstimate {
 }
 
 /// Request on `{ns}/safety/collision`: is the planned motion collision free?
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::CollisionRequest")]
 #[repr(C)]
 pub struct CollisionRequest {
@@ -257,7 +278,7 @@ pub mod collision_verdict {
 }
 
 /// Response on `{ns}/safety/collision`.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::CollisionResponse")]
 #[repr(C)]
 pub struct CollisionResponse {
@@ -286,12 +307,13 @@ pub mod process_state {
 }
 
 /// `{ns}/status/<process>`, 1-10 Hz, every process.
-#[derive(Debug, Clone, Copy, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::Status")]
 #[repr(C)]
 pub struct Status {
     pub header: Header,
     /// NUL-padded process name.
+    #[serde(with = "BigArray")]
     pub process: [u8; TEXT_BYTES],
     /// [`process_state`] code.
     pub state: u32,
@@ -312,11 +334,12 @@ pub struct Status {
     /// Errors since start.
     pub errors: u64,
     /// NUL-padded most recent error line.
+    #[serde(with = "BigArray")]
     pub last_error: [u8; TEXT_BYTES],
 }
 
 /// `{ns}/sim/truth`, 100 Hz, sim side only: never read by controllers.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend, PlacementDefault)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::SimTruth")]
 #[repr(C)]
 pub struct SimTruth {

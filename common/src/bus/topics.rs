@@ -7,8 +7,8 @@ use core::fmt::Debug;
 use iceoryx2::prelude::*;
 
 use crate::msg::{
-    CollisionRequest, CollisionResponse, Features, Header, ImageFrame, JointCommand, JointState,
-    PoseEstimate, SimTruth, Status,
+    CollisionRequest, CollisionResponse, ControlStatus, Features, Header, ImageFrame, JointCommand,
+    JointState, PoseEstimate, SimTruth, Status,
 };
 
 /// Service settings shared by every process that opens a topic.
@@ -64,6 +64,8 @@ message!(ImageFrame, "camera/image", history: 0, buffer: 4, subscribers: 4, publ
 message!(Features, "vision/features", history: 1, buffer: 16, subscribers: 8, publishers: 1);
 message!(PoseEstimate, "vision/pose", history: 1, buffer: 16, subscribers: 8, publishers: 1);
 message!(Status, "status", history: 1, buffer: 16, subscribers: 8, publishers: 1);
+// One per control step of whichever controller runs (mpc, ibvs, ...).
+message!(ControlStatus, "control/status", history: 1, buffer: 64, subscribers: 8, publishers: 2);
 message!(SimTruth, "sim/truth", history: 1, buffer: 64, subscribers: 8, publishers: 1);
 
 /// A request-response pair of the contract.
