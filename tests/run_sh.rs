@@ -1,19 +1,22 @@
-//! The launcher behind `./run.sh` runs the default pipeline (joint server +
-//! jog demo motion) to completion, logs every process into a fresh run
-//! directory, and a swapped-in binary is really the one that runs.
+//! The launcher behind `./run.sh` runs the demo pipeline (vision + jog demo
+//! motion, recorded) to completion, logs every process into a fresh run
+//! directory, writes the record and summary, and a swapped-in binary is
+//! really the one that runs.
 
 use std::time::Duration;
 
 use cavs_tests::{config, run_to_end, scratch};
 
 #[test]
-fn default_pipeline_plays_the_demo_and_exits_0() {
+fn demo_pipeline_plays_the_demo_records_it_and_exits_0() {
     let runs = scratch("runs");
     let (status, out, err) = run_to_end(
         "launcher",
         &[
             "--scenario",
             config("conrod.toml").to_str().expect("utf8"),
+            "--pipeline",
+            config("demo.toml").to_str().expect("utf8"),
             "--runs-dir",
             runs.to_str().expect("utf8"),
         ],
@@ -32,6 +35,8 @@ fn default_pipeline_plays_the_demo_and_exits_0() {
         "jog.log",
         "scenario.toml",
         "pipeline.toml",
+        "record.cavsrec",
+        "summary.json",
     ] {
         assert!(
             dir.join(file).is_file(),
@@ -41,6 +46,16 @@ fn default_pipeline_plays_the_demo_and_exits_0() {
     }
     let jog_log = std::fs::read_to_string(dir.join("jog.log")).expect("jog.log");
     assert!(jog_log.contains("reached the last target"), "{jog_log}");
+    // No controller ran: the summary says so rather than claiming convergence.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary"))
+            .expect("summary.json parses");
+    assert_eq!(
+        summary["converged"],
+        serde_json::Value::Bool(false),
+        "{summary}"
+    );
+    assert!(out.contains("converged"), "summary not printed:\n{out}");
     let server_log = std::fs::read_to_string(dir.join("joint-server.log")).expect("log");
     assert!(
         server_log.contains("stopped at"),
@@ -58,6 +73,8 @@ fn a_replaced_driver_that_fails_fails_the_run() {
             config("conrod.toml").to_str().expect("utf8"),
             "--runs-dir",
             runs.to_str().expect("utf8"),
+            "--pipeline",
+            config("demo.toml").to_str().expect("utf8"),
             "--replace",
             "jog=/bin/false",
         ],

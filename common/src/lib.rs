@@ -4,10 +4,12 @@
 pub mod bus;
 pub mod camera;
 pub mod cli;
+pub mod collision;
 pub mod config;
 pub mod geometry;
 pub mod image_io;
 pub mod msg;
+pub mod record;
 pub mod reference;
 pub mod robot;
 pub mod thesis;

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use serde_big_array::BigArray;
 
 mod control;
+mod features;
 pub use control::*;
 
 /// Number of robot joints.

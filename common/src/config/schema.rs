@@ -112,6 +112,11 @@ pub struct Truth {
     pub drives: Drives,
     #[serde(default)]
     pub render: RenderConfig,
+    /// The real robot and obstacle geometry, for the TRUE clearance in
+    /// `sim/truth`. Absent: the obstacles are where the model believes
+    /// (`[model.collision]`), as in the thesis, where they were measured.
+    #[serde(default)]
+    pub collision: Option<CollisionConfig>,
 }
 
 /// The simulated joint drives: joint-side inertia and friction per joint.

@@ -268,6 +268,9 @@ impl Scenario {
         )?;
 
         t.render.validate(file, "truth.render")?;
+        if let Some(collision) = &t.collision {
+            collision.validate(file, "truth.collision")?;
+        }
 
         let m = &self.model;
         c.pose("model.e_t_c", &m.e_t_c)?;

@@ -95,3 +95,28 @@ pub struct ControlStatus {
     #[serde(with = "BigArray")]
     pub reason: [u8; TEXT_BYTES],
 }
+
+impl Default for ControlStatus {
+    /// Nothing known: NaN for the measured quantities, no DCC verdict.
+    fn default() -> Self {
+        ControlStatus {
+            header: Header::default(),
+            step: 0,
+            state: control_state::WAITING,
+            active_flags: 0,
+            solve_ns: 0,
+            dcc_ns: 0,
+            sqp_iterations: 0,
+            dcc_verdict: u32::MAX,
+            cost: f64::NAN,
+            rms_px: f64::NAN,
+            clearance_m: f64::NAN,
+            features_used: 0,
+            _pad: 0,
+            box_min_rad: [f64::NAN; 6],
+            box_max_rad: [f64::NAN; 6],
+            q_target_rad: [f64::NAN; 6],
+            reason: [0; TEXT_BYTES],
+        }
+    }
+}

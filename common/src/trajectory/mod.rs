@@ -11,7 +11,10 @@
 //! polynomial is well conditioned; `qd = P'(s) / T`, `qdd = P''(s) / T^2`.
 //! A second expansion around the end serves the second half (see `Axis`).
 
+mod command;
 pub mod poly;
+
+pub use command::{CommandLimits, VELOCITY_HEADROOM, VelocityCommand, velocity_command};
 
 use crate::msg::JOINTS;
 use poly::Poly;
@@ -35,6 +38,15 @@ impl JointRef {
             qd: [0.0; JOINTS],
             qdd: [0.0; JOINTS],
         }
+    }
+
+    /// Where a controller that stops should command the arm: the point a
+    /// quintic from this state reaches at rest after `duration_s` with no
+    /// reversal, q + qd T/2 + qdd T^2/12 (the minimum-jerk stopping point).
+    /// A controller sends it once (velocity 0) and then stops commanding.
+    pub fn stopping_point_rad(&self, duration_s: f64) -> [f64; JOINTS] {
+        let t = duration_s.max(0.0);
+        core::array::from_fn(|j| self.q[j] + self.qd[j] * t / 2.0 + self.qdd[j] * t * t / 12.0)
     }
 
     /// True if every component is finite.

@@ -140,3 +140,26 @@ fn rest_to_rest_peaks_match_the_textbook_values() {
     assert!((e.qdd_abs_max_rad_s2[0] - 10.0 * h / (3f64.sqrt() * t * t)).abs() < 1e-10);
     assert_eq!((e.q_min_rad[0], e.q_max_rad[0]), (0.0, h));
 }
+
+#[test]
+fn the_stopping_point_is_reached_without_reversing() {
+    let start = JointRef {
+        q: [0.1, -0.2, 0.3, 0.0, 0.5, -0.6],
+        qd: [0.15, -0.1, 0.0, 0.05, -0.2, 0.01],
+        qdd: [0.0; JOINTS],
+    };
+    let t = 0.1;
+    let stop = JointRef::at_rest(start.stopping_point_rad(t));
+    let seg = Quintic::between(&start, &stop, t).expect("segment");
+    for i in 0..=100 {
+        let s = seg.sample(t * f64::from(i) / 100.0);
+        for j in 0..JOINTS {
+            // Never moves against its initial direction, never speeds up.
+            assert!(s.qd[j] * start.qd[j] >= -1e-12, "joint {j} reverses");
+            assert!(
+                s.qd[j].abs() <= start.qd[j].abs() + 1e-12,
+                "joint {j} speeds up"
+            );
+        }
+    }
+}

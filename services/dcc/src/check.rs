@@ -9,7 +9,7 @@
 
 use common::msg::Joints;
 
-use crate::model::{CollisionModel, DISTANCE_TOLERANCE_M};
+use common::collision::{CollisionModel, DISTANCE_TOLERANCE_M};
 
 /// An axis-aligned box in joint space, rad (used as joint bounds, eq. 6.62).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,31 +95,49 @@ fn lerp(a: &Joints, b: &Joints, t: f64) -> Joints {
     q
 }
 
-impl CollisionModel {
+/// The DCC on a collision model (the geometry lives in `common::collision`).
+pub trait DynamicCollisionCheck {
     /// d'(q) = d(q) - margin - tolerance: the distance eq. 6.43 may spend.
+    fn usable_distance_m(&self, q: &Joints) -> f64;
+    /// Eq. 6.43 for [qa, qb] with the model's r_j and margin.
+    fn segment_free(&self, qa: &Joints, qb: &Joints) -> bool;
+    /// The DCC bisection toward `q_target` (6.6.2).
+    fn collision_free_box(&self, q_current: &Joints, q_target: &Joints) -> BoxResult;
+    /// Checks a planned sequence segment by segment (6.8.2).
+    fn certify_plan(&self, q_current: &Joints, plan: &[Joints]) -> PlanCertificate;
+}
+
+impl DynamicCollisionCheck for CollisionModel {
     fn usable_distance_m(&self, q: &Joints) -> f64 {
-        self.distance(q) - self.margin_m - DISTANCE_TOLERANCE_M
+        self.distance(q) - self.safety_margin_m() - DISTANCE_TOLERANCE_M
     }
 
     /// Eq. 6.43 for [qa, qb] with the model's r_j and margin.
-    pub fn segment_free(&self, qa: &Joints, qb: &Joints) -> bool {
+    fn segment_free(&self, qa: &Joints, qb: &Joints) -> bool {
         let da = self.usable_distance_m(qa);
-        da > 0.0 && segment_is_free(&self.radii_m, qa, qb, da, self.usable_distance_m(qb))
+        da > 0.0
+            && segment_is_free(
+                &self.radius_bounds(),
+                qa,
+                qb,
+                da,
+                self.usable_distance_m(qb),
+            )
     }
 
     /// The DCC bisection (6.6.2): tries t = 1, 1/2, 1/4, ... (up to the max
     /// depth) toward `q_target`; after the first pass, refines between the
     /// passing and failing fractions to grow the certified sub-segment.
-    pub fn collision_free_box(&self, q_current: &Joints, q_target: &Joints) -> BoxResult {
+    fn collision_free_box(&self, q_current: &Joints, q_target: &Joints) -> BoxResult {
         let d0 = self.distance(q_current);
-        let da = d0 - self.margin_m - DISTANCE_TOLERANCE_M;
+        let da = d0 - self.safety_margin_m() - DISTANCE_TOLERANCE_M;
         if da <= 0.0 || !q_target.iter().all(|v| v.is_finite()) {
             return BoxResult::Collision { distance_m: d0 };
         }
         let passes = |t: f64| {
             let q = lerp(q_current, q_target, t);
             let db = self.usable_distance_m(&q);
-            segment_is_free(&self.radii_m, q_current, &q, da, db).then_some(q)
+            segment_is_free(&self.radius_bounds(), q_current, &q, da, db).then_some(q)
         };
         if passes(1.0).is_some() {
             return BoxResult::Free {
@@ -128,7 +146,7 @@ impl CollisionModel {
         }
         let mut fail_t = 1.0;
         let mut found = None;
-        for _ in 0..self.max_depth {
+        for _ in 0..self.bisection_max_depth() {
             let t = fail_t / 2.0;
             if let Some(q) = passes(t) {
                 found = Some((t, q));
@@ -143,7 +161,7 @@ impl CollisionModel {
                 fraction: 0.0,
             };
         };
-        for _ in 0..self.refine_steps {
+        for _ in 0..self.bisection_refine_steps() {
             let t = 0.5 * (ok_t + fail_t);
             match passes(t) {
                 Some(q) => (ok_t, ok_q) = (t, q),
@@ -159,7 +177,7 @@ impl CollisionModel {
 
     /// Checks the planned sequence segment by segment (6.8.2); see
     /// [`PlanCertificate`]. An empty plan gives the point box at q_current.
-    pub fn certify_plan(&self, q_current: &Joints, plan: &[Joints]) -> PlanCertificate {
+    fn certify_plan(&self, q_current: &Joints, plan: &[Joints]) -> PlanCertificate {
         let first_target = plan.first().unwrap_or(q_current);
         let first_step = self.collision_free_box(q_current, first_target);
         let mut certified_steps = 0;

@@ -5,25 +5,13 @@
 //! Pure computation: no I/O, no global state.
 
 mod check;
-mod convert;
-mod model;
-mod radius;
+mod service;
 
-pub use check::{BoxResult, JointBox, PlanCertificate, segment_is_free};
-pub use model::{ClearanceReport, CollisionModel, DISTANCE_TOLERANCE_M};
-
-/// Why a collision model cannot be built from its configuration.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum DccError {
-    #[error("pose of `{name}` does not parse: {message}")]
-    BadPose { name: String, message: String },
-    #[error("`{name}` is fixed in DH frame {frame}, expected 0..=6")]
-    BadFrame { name: String, frame: usize },
-    #[error("obstacle `{obstacle}` excludes `{part}`, which is not a robot part")]
-    UnknownPart { obstacle: String, part: String },
-    #[error("`{name}` has a non-positive or non-finite size or radius")]
-    BadSize { name: String },
-}
+pub use check::{BoxResult, DynamicCollisionCheck, JointBox, PlanCertificate, segment_is_free};
+pub use common::collision::{
+    ClearanceReport, CollisionModel, CollisionModelError as DccError, DISTANCE_TOLERANCE_M,
+};
+pub use service::{RequestError, answer, validate};
 
 #[cfg(test)]
 mod tests;

@@ -7,6 +7,7 @@
 use clap::Parser;
 use common::bus::{Bus, install_shutdown_handler, shutdown_requested};
 use common::cli::{CommonArgs, fatal, init_logging};
+use common::collision::CollisionModel;
 use common::config::Scenario;
 use common::msg::{JointCommand, JointState, Pose, SimTruth, joint_status, process_state};
 use common::robot::ArmModel;
@@ -16,6 +17,10 @@ use sim::plant::{DriveParams, PidGains, Plant};
 
 /// Longest time the shutdown brake may take before the process exits anyway, s.
 const SHUTDOWN_BRAKE_TIMEOUT_S: f64 = 10.0;
+/// Longest gap the simulated drives are stepped through period by period
+/// after an overrun (1 s at 1 kHz); beyond it the plant takes one long step.
+const MAX_CATCH_UP_PERIODS: u64 = 1000;
+
 /// Rate of `{ns}/sim/truth` (DESIGN §4), Hz.
 const TRUTH_RATE_HZ: f64 = 100.0;
 
@@ -93,10 +98,20 @@ fn main() {
         .to_isometry()
         .unwrap_or_else(|e| fatal("joint-server", e));
     let arm = ArmModel::crs_a465();
+    // The TRUE geometry (sim side): the model's obstacles unless the scenario
+    // says where the real ones are.
+    let true_geometry = scenario
+        .truth
+        .collision
+        .as_ref()
+        .unwrap_or(&scenario.model.collision);
+    let true_collision =
+        CollisionModel::new(true_geometry).unwrap_or_else(|e| fatal("joint-server", e));
     let truth_every = (scenario.joint_server.rate_hz / TRUTH_RATE_HZ)
         .round()
         .max(1.0) as u64;
     let period_ns = (1e9 / scenario.joint_server.rate_hz).round() as u64;
+    let period_s = period_ns as f64 * 1e-9;
     let mut status = bus
         .status_reporter(period_ns)
         .unwrap_or_else(|e| fatal("joint-server", e));
@@ -130,11 +145,19 @@ fn main() {
         let lateness = woke.saturating_sub(deadline);
         let mut flags = if realtime { joint_status::REALTIME } else { 0 };
         if lateness >= period_ns {
-            // Do not try to catch up with a burst of cycles: skip the missed
-            // deadlines and integrate the plant over the real elapsed time.
+            // Do not catch up with a burst of bus cycles: skip the missed
+            // deadlines. The simulated drives, whose PID runs in their own
+            // 1 kHz loop on a real robot, do catch up period by period: one
+            // PID update held over a long gap would make them unstable.
             let missed = lateness / period_ns;
             overruns += missed;
             deadline += missed * period_ns;
+            let catch_up = missed.min(MAX_CATCH_UP_PERIODS);
+            for k in 1..=catch_up {
+                let reference = interpolator.step(last_deadline + k * period_ns);
+                plant.step(&reference.q, &reference.qd, &reference.qdd, period_s);
+            }
+            last_deadline += catch_up * period_ns;
             flags |= joint_status::OVERRUN;
             status.record_overrun();
         }
@@ -214,8 +237,8 @@ fn main() {
                 t.q_rad = q;
                 t.b_t_c = Pose::from_isometry(&b_t_c);
                 t.b_t_o = Pose::from_isometry(&true_b_t_o);
-                // Distances come with the collision geometry (dcc issue).
-                t.clearance_m = f64::NAN;
+                // 0 when touching or penetrating: a collision.
+                t.clearance_m = true_collision.distance(&q);
             });
             if let Err(e) = published {
                 status.record_error(&e.to_string());

@@ -218,6 +218,7 @@ fn main() {
             r.log.display()
         );
     }
+    summarize(&run_dir);
     let code = match &outcome {
         Outcome::Completed => {
             println!("run completed");
@@ -278,5 +279,24 @@ fn copy_or_die(from: &Path, to: &Path) {
             "launcher",
             format!("cannot copy {} to {}: {e}", from.display(), to.display()),
         );
+    }
+}
+
+/// Writes `summary.json` from the run's record and prints it; a run without
+/// a recorder has no summary (said so, not an error).
+fn summarize(run_dir: &Path) {
+    if !run_dir.join(common::record::RECORD_FILE).is_file() {
+        println!("no record in this run (no recorder process): no summary");
+        return;
+    }
+    match common::record::summarize_run_dir(run_dir) {
+        Ok(summary) => {
+            println!("{}", summary.to_text());
+            match common::record::write_summary_json(run_dir, &summary) {
+                Ok(path) => println!("summary: {}", path.display()),
+                Err(e) => eprintln!("run.sh: {e}"),
+            }
+        }
+        Err(e) => eprintln!("run.sh: no summary: {e}"),
     }
 }

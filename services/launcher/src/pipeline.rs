@@ -83,10 +83,13 @@ pub struct ProcessSpec {
     /// the next process.
     #[serde(default)]
     pub wait_ready: bool,
-    /// Stop order: higher stops later (the joint server stops last so the
-    /// arm is braked by its own safety layer).
+    /// Stop order at the end of a run: stage 0 first, then 1, ... Each stage
+    /// has exited (or was killed after the grace period) before the next is
+    /// signalled. The joint server stops after the controllers so that its
+    /// own safety layer brakes the arm; the recorder after it, to record the
+    /// braking.
     #[serde(default)]
-    pub stop_last: bool,
+    pub stop_stage: u32,
 }
 
 /// What the substitutions of [`ProcessSpec::args`] refer to.
@@ -247,9 +250,19 @@ mod tests {
         assert!(
             p.processes
                 .iter()
-                .any(|p| p.name == "joint-server" && p.stop_last)
+                .any(|p| p.name == "joint-server" && p.stop_stage > 0)
         );
         assert!(p.processes.iter().any(|p| p.role == Role::Driver));
+        let stage = |name: &str| {
+            p.processes
+                .iter()
+                .find(|p| p.name == name)
+                .map(|p| p.stop_stage)
+        };
+        assert!(
+            stage("recorder") > stage("joint-server"),
+            "the recorder records the braking"
+        );
     }
 
     #[test]

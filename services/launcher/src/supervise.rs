@@ -205,13 +205,16 @@ fn signal(r: &Running, sig: i32) {
     }
 }
 
-/// Stops what still runs: SIGTERM, then SIGKILL after the grace period;
-/// processes marked `stop_last` (the joint server) go after the others.
+/// Stops what still runs: SIGTERM, then SIGKILL after the grace period,
+/// one `stop_stage` after the other (the joint server after the controllers).
 pub fn stop_all(running: &mut [Running], grace: Duration) {
-    for last in [false, true] {
+    let mut stages: Vec<u32> = running.iter().map(|r| r.spec.stop_stage).collect();
+    stages.sort_unstable();
+    stages.dedup();
+    for stage in stages {
         let group: Vec<usize> = (0..running.len())
             .rev()
-            .filter(|&i| running[i].spec.stop_last == last && running[i].exit.is_none())
+            .filter(|&i| running[i].spec.stop_stage == stage && running[i].exit.is_none())
             .collect();
         for &i in &group {
             tracing::info!(process = %running[i].spec.name, "stopping");

@@ -6,7 +6,7 @@ use rand::Rng;
 use rand::rngs::StdRng;
 
 use super::{default_model, random_in_limits, rng};
-use crate::{BoxResult, CollisionModel, JointBox, segment_is_free};
+use crate::{BoxResult, CollisionModel, DynamicCollisionCheck, JointBox, segment_is_free};
 
 /// Segments checked; `DCC_SEGMENTS=10000` (with --release) for the full run.
 fn segment_count() -> usize {

@@ -7,7 +7,7 @@ use common::geometry::pose_from_spec;
 use common::msg::Joints;
 
 use super::{brute_distance, default_model, random_in_limits, rng};
-use crate::{BoxResult, CollisionModel, DISTANCE_TOLERANCE_M};
+use crate::{BoxResult, CollisionModel, DISTANCE_TOLERANCE_M, DynamicCollisionCheck};
 
 /// Flange poses (thesis notation) with the gripper pointing down.
 fn ik(xyz_m: [f64; 3]) -> Vec<Joints> {

@@ -11,7 +11,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 use crate::CollisionModel;
-use crate::model::RobotPart;
+use common::collision::RobotPart;
 
 pub(crate) fn default_model() -> CollisionModel {
     CollisionModel::new(&CollisionConfig::default()).expect("default geometry builds")
@@ -66,12 +66,12 @@ pub(crate) fn core_samples(part: &RobotPart, n: usize) -> Vec<Point3<f64>> {
 pub(crate) fn brute_distance(model: &CollisionModel, q: &Joints, n: usize) -> f64 {
     let frames = model.arm().link_frames(q);
     let mut best = f64::INFINITY;
-    for part in &model.parts {
+    for part in model.parts() {
         let pts: Vec<_> = core_samples(part, n)
             .into_iter()
             .map(|p| frames[part.frame] * p)
             .collect();
-        for o in &model.obstacles {
+        for o in model.obstacles() {
             if part.name == "shoulder" && o.name == "table" {
                 continue;
             }

@@ -20,7 +20,7 @@ fn radius_bounds_hold_on_10000_random_configurations() {
         for j in 0..6 {
             let origin: Point3<f64> = frames[j] * Point3::origin();
             let axis: Vector3<f64> = frames[j] * Vector3::z();
-            for part in model.parts.iter().filter(|p| p.frame > j) {
+            for part in model.parts().iter().filter(|p| p.frame > j) {
                 for p in &part.hull_points_m {
                     let v = frames[part.frame] * p - origin;
                     let d = (v - axis * v.dot(&axis)).norm() + part.sweep_radius_m;

@@ -6,11 +6,11 @@
 //! j+1..6 (joint limits are not used, so the bound holds for any path). Moving
 //! joint j by dq_j then moves no robot point by more than r_j |dq_j|.
 
-use common::msg::Joints;
-use common::robot::ArmModel;
+use crate::msg::Joints;
+use crate::robot::ArmModel;
 use nalgebra::{Point3, Vector3};
 
-use crate::model::RobotPart;
+use super::model::RobotPart;
 
 /// Joint axis j as a line (point, unit direction) in DH frame j: fixed there,
 /// because joint j rotates frame j about that very line.

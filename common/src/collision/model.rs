@@ -1,17 +1,17 @@
 //! Robot parts and obstacles as parry3d shapes; the distance d(q) of eq. 6.43.
 
-use common::config::CollisionConfig;
-use common::geometry::pose_from_spec;
-use common::msg::Joints;
-use common::robot::ArmModel;
+use crate::config::CollisionConfig;
+use crate::geometry::pose_from_spec;
+use crate::msg::Joints;
+use crate::robot::ArmModel;
 use nalgebra::{Isometry3, Point3, Vector3};
 use parry3d::math::Pose;
 use parry3d::query;
 use parry3d::shape::{Cuboid, Segment, Shape};
 
-use crate::DccError;
-use crate::convert::{point_to_vector, to_pose, to_vector};
-use crate::radius::radius_bounds_m;
+use super::CollisionModelError as DccError;
+use super::convert::{point_to_vector, to_pose, to_vector};
+use super::radius::radius_bounds_m;
 
 /// Subtracted from every parry distance before it is used in eq. 6.43: parry
 /// works in f32 (about 1e-7 m at arm scale) and GJK stops at a tolerance.
@@ -24,22 +24,22 @@ const LINK_FRAMES: usize = 7;
 /// queried as segment distance minus radius: parry's GJK on the rounded
 /// capsule overestimated distances by up to 4 mm here (tests).
 #[derive(Debug, Clone)]
-pub(crate) enum PartShape {
+pub enum PartShape {
     Capsule(Segment),
     Cuboid(Cuboid),
 }
 
 /// A robot part fixed in DH frame `frame` at `local` (frame-to-part).
 #[derive(Debug, Clone)]
-pub(crate) struct RobotPart {
-    pub(crate) name: String,
-    pub(crate) frame: usize,
-    pub(crate) local: Isometry3<f64>,
-    pub(crate) shape: PartShape,
+pub struct RobotPart {
+    pub name: String,
+    pub frame: usize,
+    pub local: Isometry3<f64>,
+    pub shape: PartShape,
     /// Vertices of the part's core in the link frame; the part is their convex
     /// hull swept by `sweep_radius_m` (capsule: 2 ends + radius; box: 8 corners).
-    pub(crate) hull_points_m: Vec<Point3<f64>>,
-    pub(crate) sweep_radius_m: f64,
+    pub hull_points_m: Vec<Point3<f64>>,
+    pub sweep_radius_m: f64,
 }
 
 impl RobotPart {
@@ -53,10 +53,10 @@ impl RobotPart {
 
 /// An obstacle box in the base frame.
 #[derive(Debug, Clone)]
-pub(crate) struct Obstacle {
-    pub(crate) name: String,
-    pub(crate) pose: Isometry3<f64>,
-    pub(crate) half_extents_m: Vector3<f64>,
+pub struct Obstacle {
+    pub name: String,
+    pub pose: Isometry3<f64>,
+    pub half_extents_m: Vector3<f64>,
     parry_pose: Pose,
     cuboid: Cuboid,
 }
@@ -73,15 +73,15 @@ pub struct ClearanceReport {
 /// Robot and obstacle geometry, the radius bounds r_j and the DCC settings.
 #[derive(Debug, Clone)]
 pub struct CollisionModel {
-    pub(crate) arm: ArmModel,
-    pub(crate) parts: Vec<RobotPart>,
-    pub(crate) obstacles: Vec<Obstacle>,
+    arm: ArmModel,
+    parts: Vec<RobotPart>,
+    obstacles: Vec<Obstacle>,
     /// (part, obstacle) index pairs that are checked.
     pairs: Vec<(usize, usize)>,
-    pub(crate) radii_m: Joints,
-    pub(crate) margin_m: f64,
-    pub(crate) max_depth: u32,
-    pub(crate) refine_steps: u32,
+    radii_m: Joints,
+    margin_m: f64,
+    max_depth: u32,
+    refine_steps: u32,
 }
 
 fn positive(name: &str, values: &[f64]) -> Result<(), DccError> {
@@ -93,7 +93,7 @@ fn positive(name: &str, values: &[f64]) -> Result<(), DccError> {
     })
 }
 
-fn parse_pose(name: &str, spec: &common::config::PoseSpec) -> Result<Isometry3<f64>, DccError> {
+fn parse_pose(name: &str, spec: &crate::config::PoseSpec) -> Result<Isometry3<f64>, DccError> {
     pose_from_spec(spec.xyz_m, &spec.rot_deg).map_err(|e| DccError::BadPose {
         name: name.to_string(),
         message: e.to_string(),
@@ -227,6 +227,26 @@ impl CollisionModel {
         self.obstacles
             .iter()
             .map(|o| (o.name.as_str(), &o.pose, &o.half_extents_m))
+    }
+
+    /// Robot parts (capsule cores and flange boxes) in their link frames.
+    pub fn parts(&self) -> &[RobotPart] {
+        &self.parts
+    }
+
+    /// Obstacle boxes in the base frame.
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.obstacles
+    }
+
+    /// Halvings the DCC bisection tries before giving up (6.6.2).
+    pub fn bisection_max_depth(&self) -> u32 {
+        self.max_depth
+    }
+
+    /// Refinement steps between the passing and failing fractions.
+    pub fn bisection_refine_steps(&self) -> u32 {
+        self.refine_steps
     }
 
     /// The arm whose kinematics place the parts.

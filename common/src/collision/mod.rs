@@ -1,0 +1,27 @@
+//! Robot and obstacle geometry as parry3d shapes: the distance d(q) of
+//! eq. 6.43 and the per-joint radius bounds r_j (eq. 6.40).
+//!
+//! Shared by the controller-side collision service (`dcc`, on the model's
+//! geometry) and the sim side (the joint server's TRUE clearance in
+//! `sim/truth`), so both measure distance the same way.
+
+mod convert;
+mod model;
+mod radius;
+
+pub use model::{
+    ClearanceReport, CollisionModel, DISTANCE_TOLERANCE_M, Obstacle, PartShape, RobotPart,
+};
+
+/// Why a collision model cannot be built from its configuration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CollisionModelError {
+    #[error("pose of `{name}` does not parse: {message}")]
+    BadPose { name: String, message: String },
+    #[error("`{name}` is fixed in DH frame {frame}, expected 0..=6")]
+    BadFrame { name: String, frame: usize },
+    #[error("obstacle `{obstacle}` excludes `{part}`, which is not a robot part")]
+    UnknownPart { obstacle: String, part: String },
+    #[error("`{name}` has a non-positive or non-finite size or radius")]
+    BadSize { name: String },
+}

@@ -1,0 +1,334 @@
+//! The run summary (`summary.json`): what a run achieved and how it behaved,
+//! computed from the record against the scenario's TRUTH and limits (the
+//! record holds `sim/truth`, so the verdicts do not trust the controller's
+//! own beliefs). Pure: [`summarize`] takes data, not files.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+
+use super::gaps::{SeqTracker, TopicSeqStats};
+use super::reader::Record;
+use crate::camera::CameraIntrinsics;
+use crate::config::{RobotConfig, Scenario};
+use crate::msg::{Features, Joints, MAX_FEATURES, control_state, read_text};
+use crate::reference::ReferenceFeatures;
+use crate::timing::Summary;
+
+/// Status processes that are not controllers (the rest of a pipeline).
+const NOT_CONTROLLERS: &[&str] = &[
+    "joint-server",
+    "camera",
+    "tracker",
+    "observer",
+    "dcc",
+    "recorder",
+    "launcher",
+    "latency",
+    "jog",
+];
+
+/// Percentiles of one quantity, in the unit its field name says.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LatencyStats {
+    pub count: usize,
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+impl LatencyStats {
+    /// Nearest-rank percentiles of `samples_ns`, divided by `ns_per_unit`;
+    /// `None` without samples.
+    pub fn from_ns(samples_ns: &mut [u64], ns_per_unit: f64) -> Option<LatencyStats> {
+        if samples_ns.is_empty() {
+            return None;
+        }
+        let s = Summary::of(samples_ns);
+        Some(LatencyStats {
+            count: s.count,
+            p50: s.p50 as f64 / ns_per_unit,
+            p99: s.p99 as f64 / ns_per_unit,
+            max: s.max as f64 / ns_per_unit,
+        })
+    }
+}
+
+/// What a run achieved and how it behaved. `None` (JSON `null`) means the
+/// record had nothing to compute the field from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub namespace: String,
+    /// `[scenario] name` of the scenario file.
+    pub scenario: String,
+    /// First to last frame received, s.
+    pub duration_s: f64,
+    /// The record's final frame was cut short (recorder killed mid-write).
+    pub truncated_tail: bool,
+    /// The controller's final state is `converged`.
+    pub converged: bool,
+    /// Final control state name and the controller's reason text, or
+    /// "no controller status recorded".
+    pub converged_reason: String,
+    /// Status processes recorded that are not pipeline services (comma-separated).
+    pub controller: Option<String>,
+    /// First command (or first servoing step) to the first converged step, s.
+    pub time_to_converge_s: Option<f64>,
+    /// Final feature error: the last control status's RMS, else the last
+    /// features against the reference, px.
+    pub final_rms_px: Option<f64>,
+    /// Smallest TRUE robot-obstacle distance, m.
+    pub min_true_clearance_m: Option<f64>,
+    /// The true clearance reached zero or below.
+    pub collision: bool,
+    /// Largest |q - mid| / half range over samples and joints (<= 1: inside).
+    pub max_joint_limit_ratio: Option<f64>,
+    /// Joint of that maximum, 1-based (q1..q6).
+    pub max_joint_limit_joint: Option<u32>,
+    /// Largest |qd| / (qd_max * velocity_scale) over samples and joints.
+    pub max_velocity_limit_ratio: Option<f64>,
+    /// Joint of that maximum, 1-based.
+    pub max_velocity_limit_joint: Option<u32>,
+    /// Joint states were recorded and both ratios stayed <= 1.
+    pub limits_respected: bool,
+    /// In-to-out transitions of the TRUE projections of the object points.
+    pub fov_exits: u64,
+    /// Valid-to-invalid transitions of tracked features.
+    pub features_lost_by_tracker: u64,
+    /// Controller solve time per step (`ControlStatus::solve_ns`), ms.
+    pub solve_time_ms: Option<LatencyStats>,
+    /// Exposure to joint command (`stamp_ns - origin_ns`), ms.
+    pub end_to_end_latency_ms: Option<LatencyStats>,
+    /// 1 kHz loop wake-up lateness (`JointState::loop_lateness_ns`), us.
+    pub joint_loop_lateness_us: Option<LatencyStats>,
+    /// Messages recorded per topic (subscribed but silent topics show 0).
+    pub message_counts: BTreeMap<String, u64>,
+    /// Sequence gaps and restarts per topic.
+    pub sequence_gaps: BTreeMap<String, TopicSeqStats>,
+    pub sequence_gap_totals: TopicSeqStats,
+}
+
+/// Condenses a record. `reference` (the taught features) is only needed when
+/// no controller reported its own RMS error.
+pub fn summarize(
+    record: &Record,
+    scenario: &Scenario,
+    reference: Option<&ReferenceFeatures>,
+) -> RunSummary {
+    let convergence = convergence(record);
+    let clearance = record
+        .sim_truth()
+        .map(|(_, t)| t.clearance_m)
+        .filter(|d| !d.is_nan())
+        .reduce(f64::min);
+    let (joint_ratio, velocity_ratio) = limit_ratios(record, &scenario.robot);
+    let limits_respected = matches!((joint_ratio, velocity_ratio),
+        (Some((j, _)), Some((v, _))) if j <= 1.0 && v <= 1.0);
+    let final_rms_px = record
+        .control_status()
+        .last()
+        .map(|(_, c)| c.rms_px)
+        .filter(|r| r.is_finite())
+        .or_else(|| {
+            let (_, last) = record.features().last()?;
+            rms_against_reference(last, reference?)
+        });
+    let mut solve_ns: Vec<u64> = record
+        .control_status()
+        .map(|(_, c)| c.solve_ns)
+        .filter(|&ns| ns > 0)
+        .collect();
+    let mut e2e_ns: Vec<u64> = record
+        .joint_commands()
+        .filter(|(_, c)| c.header.origin_ns != 0 && c.header.stamp_ns >= c.header.origin_ns)
+        .map(|(_, c)| c.header.stamp_ns - c.header.origin_ns)
+        .collect();
+    let mut lateness_ns: Vec<u64> = record
+        .joint_states()
+        .map(|(_, s)| s.loop_lateness_ns)
+        .collect();
+    let gaps = SeqTracker::of_record(record);
+    RunSummary {
+        namespace: record.header.namespace.clone(),
+        scenario: scenario.scenario.name.clone(),
+        duration_s: record.duration_s(),
+        truncated_tail: record.truncated_tail,
+        converged: convergence.converged,
+        converged_reason: convergence.reason,
+        controller: controller_name(record),
+        time_to_converge_s: convergence.time_s,
+        final_rms_px,
+        min_true_clearance_m: clearance,
+        collision: clearance.is_some_and(|d| d <= 0.0),
+        max_joint_limit_ratio: joint_ratio.map(|(r, _)| r),
+        max_joint_limit_joint: joint_ratio.map(|(_, j)| j as u32 + 1),
+        max_velocity_limit_ratio: velocity_ratio.map(|(r, _)| r),
+        max_velocity_limit_joint: velocity_ratio.map(|(_, j)| j as u32 + 1),
+        limits_respected,
+        fov_exits: fov_exits(
+            record,
+            &scenario.truth.camera,
+            &scenario.truth.object_points_m,
+        ),
+        features_lost_by_tracker: features_lost(record),
+        solve_time_ms: LatencyStats::from_ns(&mut solve_ns, 1e6),
+        end_to_end_latency_ms: LatencyStats::from_ns(&mut e2e_ns, 1e6),
+        joint_loop_lateness_us: LatencyStats::from_ns(&mut lateness_ns, 1e3),
+        message_counts: record.counts_by_topic(),
+        sequence_gaps: gaps.stats(),
+        sequence_gap_totals: gaps.totals(),
+    }
+}
+
+struct Convergence {
+    converged: bool,
+    reason: String,
+    time_s: Option<f64>,
+}
+
+/// Final state and the time from the start of servoing to the first
+/// converged step.
+fn convergence(record: &Record) -> Convergence {
+    let Some((_, last)) = record.control_status().last() else {
+        return Convergence {
+            converged: false,
+            reason: "no controller status recorded".into(),
+            time_s: None,
+        };
+    };
+    let reason_text = read_text(&last.reason);
+    let mut reason = control_state::name(last.state).to_string();
+    if !reason_text.is_empty() {
+        reason = format!("{reason}: {reason_text}");
+    }
+    let converged = last.state == control_state::CONVERGED;
+    let first_of = |state: u32| {
+        record
+            .control_status()
+            .find(|(_, c)| c.state == state)
+            .map(|(t, _)| t)
+    };
+    let start_ns = [
+        record.joint_commands().next().map(|(t, _)| t),
+        first_of(control_state::SERVOING),
+    ]
+    .into_iter()
+    .flatten()
+    .min()
+    .or_else(|| record.control_status().next().map(|(t, _)| t));
+    let time_s = match (converged, start_ns, first_of(control_state::CONVERGED)) {
+        (true, Some(start), Some(end)) => Some(end.saturating_sub(start) as f64 * 1e-9),
+        _ => None,
+    };
+    Convergence {
+        converged,
+        reason,
+        time_s,
+    }
+}
+
+/// Recorded status processes that are not pipeline services.
+fn controller_name(record: &Record) -> Option<String> {
+    let names: BTreeSet<&str> = record
+        .statuses()
+        .map(|(_, p, _)| p)
+        .filter(|p| !NOT_CONTROLLERS.contains(p))
+        .collect();
+    (!names.is_empty()).then(|| names.into_iter().collect::<Vec<_>>().join(","))
+}
+
+/// The largest limit ratio seen and its joint (0-based), if any sample.
+type Worst = Option<(f64, usize)>;
+
+/// Worst position and velocity limit ratios of the measured joint states
+/// against the scenario's limits.
+fn limit_ratios(record: &Record, robot: &RobotConfig) -> (Worst, Worst) {
+    let qd_max = robot.scaled_qd_max_rad_s();
+    let half: Joints = core::array::from_fn(|j| 0.5 * (robot.q_max_rad[j] - robot.q_min_rad[j]));
+    let mid: Joints = core::array::from_fn(|j| 0.5 * (robot.q_max_rad[j] + robot.q_min_rad[j]));
+    let mut position: Worst = None;
+    let mut velocity: Worst = None;
+    let worse = |best: &mut Worst, ratio: f64, joint: usize| {
+        // NaN counts as a violation: a non-finite measurement is not "inside".
+        let ratio = if ratio.is_nan() { f64::INFINITY } else { ratio };
+        if best.is_none_or(|(r, _)| ratio > r) {
+            *best = Some((ratio, joint));
+        }
+    };
+    for (_, s) in record.joint_states() {
+        for (j, (q, qd)) in s.q_rad.iter().zip(&s.qd_rad_s).enumerate() {
+            if half[j] > 0.0 {
+                worse(&mut position, (q - mid[j]).abs() / half[j], j);
+            }
+            if qd_max[j] > 0.0 {
+                worse(&mut velocity, qd.abs() / qd_max[j], j);
+            }
+        }
+    }
+    (position, velocity)
+}
+
+/// Counts, per object point, the times its TRUE projection left the image.
+fn fov_exits(record: &Record, camera: &CameraIntrinsics, points_m: &[[f64; 3]]) -> u64 {
+    let mut inside_before: Vec<Option<bool>> = vec![None; points_m.len()];
+    let mut exits = 0;
+    for (_, truth) in record.sim_truth() {
+        let c_t_o = truth.b_t_c.to_isometry().inverse() * truth.b_t_o.to_isometry();
+        for (p, before) in points_m.iter().zip(inside_before.iter_mut()) {
+            let p_c = c_t_o * Point3::from(*p);
+            let inside = camera
+                .project(&p_c)
+                .is_some_and(|uv| camera.visible(uv, 0.0));
+            if *before == Some(true) && !inside {
+                exits += 1;
+            }
+            *before = Some(inside);
+        }
+    }
+    exits
+}
+
+fn valid_indices(f: &Features) -> BTreeSet<u32> {
+    f.items
+        .iter()
+        .take((f.count as usize).min(MAX_FEATURES))
+        .filter(|i| i.valid != 0)
+        .map(|i| i.model_index)
+        .collect()
+}
+
+/// Valid-to-invalid transitions per model point (a point missing from a
+/// message counts as invalid).
+fn features_lost(record: &Record) -> u64 {
+    let mut valid_before = BTreeSet::new();
+    let mut lost = 0;
+    for (_, f) in record.features() {
+        let valid = valid_indices(f);
+        lost += valid_before.difference(&valid).count() as u64;
+        valid_before = valid;
+    }
+    lost
+}
+
+/// RMS of |p - p_d| over the valid features that have a reference, px.
+pub fn rms_against_reference(f: &Features, reference: &ReferenceFeatures) -> Option<f64> {
+    let mut sum_px2 = 0.0;
+    let mut n = 0usize;
+    for item in f
+        .items
+        .iter()
+        .take((f.count as usize).min(MAX_FEATURES))
+        .filter(|i| i.valid != 0)
+    {
+        if let Some(r) = reference
+            .features
+            .iter()
+            .find(|r| r.model_index == item.model_index)
+        {
+            sum_px2 += (item.u_px - r.u_px).powi(2) + (item.v_px - r.v_px).powi(2);
+            n += 1;
+        }
+    }
+    (n > 0).then(|| (sum_px2 / n as f64).sqrt())
+}

@@ -1,0 +1,120 @@
+//! `mpc`: the MPC visual servo controller (thesis 6.4, 6.8) as a process.
+//!
+//! Re-plans on every `{ns}/vision/features` message (the camera rate): one
+//! SQP step of eq. 6.24 from the joint server's current reference, the plan
+//! checked by the collision service (`{ns}/safety/collision`) and re-solved
+//! inside its box when not certified (eq. 6.62), then one
+//! `{ns}/robot/joint_command` to reach q(1|k) in dt, carrying the features'
+//! `origin_ns`, and one `{ns}/control/status`. Stops the arm in place and
+//! exits non-zero if vision is lost, the QP fails or the collision check
+//! forbids motion; exits 0 once converged.
+
+mod run;
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use common::cli::{CommonArgs, fatal, init_logging};
+use common::config::Scenario;
+use common::reference::ReferenceFeatures;
+use common::robot::{ArmModel, JointLimits};
+use mpc::{MpcController, PredictionModel};
+
+/// MPC visual servo controller on the cavs topics.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Reference features from the teach step (reference_features.toml).
+    #[arg(long)]
+    reference: PathBuf,
+    /// Thesis-pure mode: keep the rough object pose (no refresh from the
+    /// observer), overriding `model.mpc.refresh_pose_from_observer`.
+    #[arg(long)]
+    pure: bool,
+    /// Do not ask the collision service (no whole-arm collision constraints).
+    #[arg(long)]
+    no_dcc: bool,
+    /// How long to wait for the collision service's answer, ms.
+    #[arg(long, default_value_t = 30.0)]
+    dcc_timeout_ms: f64,
+    /// Share of the frame period the SQP may use before it must stop
+    /// iterating (the first iteration always runs).
+    #[arg(long, default_value_t = 0.5)]
+    budget_fraction: f64,
+}
+
+fn main() {
+    init_logging();
+    let args = Args::parse();
+    let scenario = Scenario::load_or_exit(&args.common.scenario);
+    let fail = |e: &dyn std::fmt::Display| -> ! { fatal("mpc", e) };
+    if !(args.dcc_timeout_ms > 0.0 && args.dcc_timeout_ms.is_finite()) {
+        fail(&format!(
+            "--dcc-timeout-ms: {} is not a positive number of ms",
+            args.dcc_timeout_ms
+        ));
+    }
+    if !(args.budget_fraction > 0.0 && args.budget_fraction <= 1.0) {
+        fail(&format!(
+            "--budget-fraction: {} is outside (0, 1]",
+            args.budget_fraction
+        ));
+    }
+    let m = &scenario.model;
+    let arm = ArmModel::new(
+        *ArmModel::crs_a465().dh(),
+        JointLimits {
+            q_min_rad: scenario.robot.q_min_rad,
+            q_max_rad: scenario.robot.q_max_rad,
+        },
+    )
+    .unwrap_or_else(|e| fail(&e));
+    let model = PredictionModel {
+        arm,
+        camera: m.camera,
+        e_t_c: m.e_t_c.to_isometry().unwrap_or_else(|e| fail(&e)),
+        object_points_m: m
+            .object_points_m
+            .iter()
+            .map(|p| nalgebra::Point3::from(*p))
+            .collect(),
+    };
+    let reference =
+        ReferenceFeatures::load(&args.reference, model.len()).unwrap_or_else(|e| e.exit());
+    let mut desired_px = vec![[f64::NAN; 2]; model.len()];
+    for f in &reference.features {
+        desired_px[f.model_index as usize] = [f.u_px, f.v_px];
+    }
+    if let Some(j) = desired_px.iter().position(|p| !p[0].is_finite()) {
+        fail(&format!(
+            "{}: model point {j} has no reference feature; every point needs one",
+            args.reference.display()
+        ));
+    }
+    let mut config = m.mpc.clone();
+    if args.pure {
+        config.refresh_pose_from_observer = false;
+    }
+    let controller = MpcController::new(&config, model, scenario.robot.scaled_qd_max_rad_s())
+        .unwrap_or_else(|e| fail(&e));
+    let rough_b_t_o = m.object_pose.to_isometry().unwrap_or_else(|e| fail(&e));
+    let settings = run::Settings {
+        ns: args.common.ns.clone(),
+        config,
+        desired_px,
+        rough_b_t_o,
+        use_dcc: !args.no_dcc,
+        dcc_timeout: std::time::Duration::from_secs_f64(args.dcc_timeout_ms * 1e-3),
+        budget_fraction: args.budget_fraction,
+        limits: common::trajectory::CommandLimits {
+            q_min_rad: scenario.robot.q_min_rad,
+            q_max_rad: scenario.robot.q_max_rad,
+            qd_max_rad_s: scenario.robot.scaled_qd_max_rad_s(),
+            qdd_max_rad_s2: scenario.robot.qdd_max_rad_s2,
+        },
+    };
+    let code = run::run(controller, &settings).unwrap_or_else(|e| fail(&e));
+    std::process::exit(code);
+}
