@@ -8,9 +8,15 @@ use cavs_tests::{run_to_end, scenario_variant, scratch, unique_ns};
 const TIMEOUT: Duration = Duration::from_secs(20);
 
 fn assert_config_error(binary: &str, scenario: &std::path::Path, key: &str) {
+    assert_config_error_with(binary, scenario, key, &[]);
+}
+
+fn assert_config_error_with(binary: &str, scenario: &std::path::Path, key: &str, extra: &[&str]) {
     let ns = unique_ns("bad");
     let path = scenario.to_str().expect("utf8");
-    let (status, _out, err) = run_to_end(binary, &["--ns", &ns, "--scenario", path], TIMEOUT);
+    let mut args = vec!["--ns", ns.as_str(), "--scenario", path];
+    args.extend_from_slice(extra);
+    let (status, _out, err) = run_to_end(binary, &args, TIMEOUT);
     assert_eq!(status.code(), Some(2), "{binary}: {err}");
     let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "{binary}: expected one line, got:\n{err}");
@@ -69,4 +75,55 @@ fn missing_scenario_file_exits_2() {
     );
     assert_eq!(status.code(), Some(2), "{err}");
     assert!(err.contains("/nonexistent/s.toml"), "{err}");
+}
+
+#[test]
+fn closed_loop_processes_reject_bad_tuning_naming_file_and_key() {
+    let dir = scratch("bad-mpc");
+    let bad = scenario_variant(
+        "conrod.toml",
+        &[("horizon_nc = 1", "horizon_nc = 11")],
+        &dir,
+        "nc_above_np.toml",
+    );
+    let reference = dir.join("reference_features.toml");
+    let reference = reference.to_str().expect("utf8");
+    let out = dir.join("record.cavsrec");
+    let out = out.to_str().expect("utf8");
+    assert_config_error_with(
+        "mpc",
+        &bad,
+        "model.mpc.horizon_nc",
+        &["--reference", reference],
+    );
+    assert_config_error_with(
+        "ibvs",
+        &bad,
+        "model.mpc.horizon_nc",
+        &["--reference", reference],
+    );
+    assert_config_error("dcc", &bad, "model.mpc.horizon_nc");
+    assert_config_error_with("recorder", &bad, "model.mpc.horizon_nc", &["--out", out]);
+}
+
+#[test]
+fn a_missing_reference_file_is_one_line_naming_it() {
+    let dir = scratch("bad-ref");
+    let missing = dir.join("no_such_reference.toml");
+    let path = missing.to_str().expect("utf8");
+    let ns = unique_ns("badref");
+    let scenario = cavs_tests::config("conrod.toml");
+    let args = [
+        "--ns",
+        ns.as_str(),
+        "--scenario",
+        scenario.to_str().expect("utf8"),
+        "--reference",
+        path,
+    ];
+    let (status, _out, err) = run_to_end("mpc", &args, TIMEOUT);
+    assert_eq!(status.code(), Some(2), "{err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "expected one line, got:\n{err}");
+    assert!(lines[0].contains(path), "{}", lines[0]);
 }

@@ -1,0 +1,388 @@
+//! Classic image-based visual servoing (IBVS, thesis 3.3.2): a pure library,
+//! no I/O, no clocks.
+//!
+//! # Control law
+//!
+//! Eq. 3.21, qd = -lambda J_c^+(q) L^+(x, y, Z) e, evaluated in its two
+//! factors (the thesis form, not the pre-multiplied pixel Jacobian):
+//!
+//! 1. camera velocity screw `v_c = -lambda L^+ e` (eqs. 3.20-3.23). `e` stacks
+//!    (x_i - x_i*, y_i - y_i*) of every usable feature in NORMALIZED image
+//!    coordinates (both pixels mapped through C^-1, eq. 3.2), and `L` stacks
+//!    the point interaction matrices of eq. 3.23 at the MEASURED (x_i, y_i)
+//!    (`common::camera::interaction_matrix`: the standard form, correcting the
+//!    swapped 1 + x^2 / 1 + y^2 of eq. 3.23 as printed).
+//!    Keeping e and L in the same coordinates makes eq. 3.20 hold with
+//!    `lambda` in 1/s and lets the DLS region `eps` act on a dimension-free L
+//!    (with e in pixels, as eq. 3.19 prints it, lambda would absorb f ku).
+//! 2. joint velocities `qd = J_c(q)^+ v_c` with the model camera Jacobian
+//!    (`ArmModel::jacobian_camera` with the model eTc) at the measured q_k.
+//!
+//! Both `^+` are the damped least-squares inverse of Appendix C (eqs. C.1,
+//! C.3), `common::robot::dls_inverse[_dyn]` with the scenario's kappa_max, eps.
+//!
+//! # Depth
+//!
+//! Z_i is the depth of model point i in the camera frame at the exposure of
+//! the features, through the MODEL object pose bTo (thesis 3.3.2: "The distance
+//! Z of a feature point to the image plane is obtained from the model of the
+//! object"): the scenario's rough `[model] object_pose`, replaced by the
+//! observer's `PoseEstimate.b_t_o` when a valid estimate arrives (the caller
+//! chooses which bTo to pass). Not the desired depth: the current depth keeps
+//! L exact at the current pose, which matters for the large approach motion.
+//!
+//! # What the law respects
+//!
+//! Only the joint velocity limits, by scaling the whole qd uniformly (the
+//! direction of eq. 3.21 is kept). No FOV, joint-limit or collision handling:
+//! that contrast with the MPC is the point. To keep its commands acceptable to
+//! the joint server (which starts a quintic from its current reference and
+//! rejects segments exceeding the velocity or acceleration limits, DESIGN §8,
+//! §9), a command is shaped as a segment from that reference rather than
+//! sent as a raw velocity: [`shape_segment`] bounds the velocity change per
+//! period (uniformly, so it may bend the direction while it binds) and
+//! [`stop_segment`] brakes within the acceleration limits.
+
+use common::camera::{CameraIntrinsics, MIN_DEPTH_M, interaction_matrix};
+use common::robot::{ArmModel, JointVector, dls_inverse, dls_inverse_dyn};
+use common::trajectory::{JointRef, Quintic};
+use nalgebra::{DMatrix, DVector, Isometry3, Point3, Vector6};
+
+/// Peak |acceleration| of the joint server's quintic from (q0, v0, 0) to
+/// (q0 + (v0 + v1) T / 2, v1, 0) over T is this times |v1 - v0| / T (the
+/// blend P(s) = s^3 - s^4 / 2 has P'' at most 1.5, and a monotone P').
+pub const QUINTIC_PEAK_ACCEL_FACTOR: f64 = 1.5;
+/// A shaped segment may use this much of the hard velocity and acceleration
+/// limits: the reference moves on between our reading and the command's arrival.
+pub const SEGMENT_LIMIT_SHARE: f64 = 0.98;
+/// Halvings of the velocity change (or doublings of a stop) tried to fit a
+/// segment into the limits.
+const SHAPING_HALVINGS: usize = 8;
+
+/// What the law believes: kinematics, camera mounting, intrinsics, object.
+#[derive(Debug, Clone)]
+pub struct IbvsModel {
+    pub arm: ArmModel,
+    /// Model eTc (hand-measured camera pose in the flange frame).
+    pub e_t_c: Isometry3<f64>,
+    /// Model intrinsics (C of eq. 3.3).
+    pub camera: CameraIntrinsics,
+    /// Object model points in the object frame, m (Table 6.4 order).
+    pub object_points_m: Vec<Point3<f64>>,
+}
+
+/// Tuning of the law and of the command shaping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IbvsGains {
+    /// lambda of eq. 3.20, 1/s.
+    pub lambda_per_s: f64,
+    /// DLS kappa_max and eps (eq. C.3), for both L and J_c.
+    pub dls_kappa_max: f64,
+    pub dls_eps: f64,
+    /// Fewest usable features for a step (3 span the 6 DoF; 4 avoid the
+    /// 3-point ambiguities).
+    pub min_features: usize,
+    /// Velocity limits in force (Table 6.3 x scenario scale), rad/s.
+    pub qd_max_rad_s: JointVector,
+    /// Acceleration limits of the joint server, rad/s^2.
+    pub qdd_max_rad_s2: JointVector,
+    /// Fraction of `qd_max_rad_s` commanded at most, in (0, 1].
+    pub velocity_fraction: f64,
+    /// Fraction of `qdd_max_rad_s2` a segment may use at most, in (0, 1].
+    pub accel_fraction: f64,
+}
+
+/// One control step's inputs.
+#[derive(Debug, Clone, Copy)]
+pub struct StepInputs<'a> {
+    /// Measured q_k now, rad (the camera Jacobian).
+    pub q_rad: JointVector,
+    /// The joint server's reference (q, qd, qdd) now: where its next quintic starts.
+    pub reference: JointRef,
+    /// Measured q at the exposure of the features, rad (depths, eq. 3.23).
+    pub q_exposure_rad: JointVector,
+    /// Measured (u, v) per model point, px; `None` if lost.
+    pub measured_px: &'a [Option<[f64; 2]>],
+    /// Desired (u*, v*) per model point, px; `None` if not in the reference.
+    pub desired_px: &'a [Option<[f64; 2]>],
+    /// Model bTo the depths come from.
+    pub b_t_o: &'a Isometry3<f64>,
+    /// Control period = segment duration, s.
+    pub dt_s: f64,
+}
+
+/// One control step's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutput {
+    /// v_c = -lambda L^+ e: [v (m/s); omega (rad/s)] in camera coordinates.
+    pub camera_twist: Vector6<f64>,
+    /// J_c^+ v_c before any limiting, rad/s.
+    pub qd_law_rad_s: JointVector,
+    /// Commanded qd (velocity-scaled, change-limited), rad/s.
+    pub qd_rad_s: JointVector,
+    /// Commanded segment end, rad ([`segment_target_rad`]).
+    pub q_target_rad: JointVector,
+    /// The command's quintic fits the velocity and acceleration limits
+    /// (false only if even holding the reference velocity does not).
+    pub segment_feasible: bool,
+    /// Uniform factor applied for the velocity limits (1 = none).
+    pub velocity_scale: f64,
+    /// Uniform factor applied to the velocity change (1 = none).
+    pub change_scale: f64,
+    /// RMS of |p - p*| over the features used, px.
+    pub rms_px: f64,
+    pub features_used: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IbvsError {
+    #[error("{used} usable features, at least {needed} needed")]
+    TooFewFeatures { used: usize, needed: usize },
+    #[error("damped least-squares inverse of {0} failed (not finite)")]
+    Dls(&'static str),
+    #[error("control law result is not finite")]
+    NotFinite,
+}
+
+impl IbvsModel {
+    /// Depth Z_i (m) of every model point in the camera at `q_exposure`
+    /// through the model `b_t_o`; `None` behind or too near the camera.
+    pub fn depths_m(&self, q_exposure: &JointVector, b_t_o: &Isometry3<f64>) -> Vec<Option<f64>> {
+        let c_t_o = self.arm.camera_pose(q_exposure, &self.e_t_c).inverse() * b_t_o;
+        self.object_points_m
+            .iter()
+            .map(|p| {
+                let z = (c_t_o * p).z;
+                (z.is_finite() && z >= MIN_DEPTH_M).then_some(z)
+            })
+            .collect()
+    }
+
+    /// Eq. 3.22/3.23 stacked and the normalized error e: rows (2i, 2i + 1) per
+    /// usable feature, in model-point order. Returns (L, e, rms_px, used).
+    pub fn stacked(
+        &self,
+        measured_px: &[Option<[f64; 2]>],
+        desired_px: &[Option<[f64; 2]>],
+        depths_m: &[Option<f64>],
+    ) -> (DMatrix<f64>, DVector<f64>, f64, usize) {
+        let usable: Vec<([f64; 2], [f64; 2], f64)> = measured_px
+            .iter()
+            .zip(desired_px)
+            .zip(depths_m)
+            .filter_map(|((m, d), z)| Some(((*m)?, (*d)?, (*z)?)))
+            .filter(|(m, d, _)| m.iter().chain(d).all(|c| c.is_finite()))
+            .collect();
+        let n = usable.len();
+        let mut l = DMatrix::zeros(2 * n, 6);
+        let mut e = DVector::zeros(2 * n);
+        let mut sum_sq_px = 0.0;
+        for (i, (m, d, z)) in usable.iter().enumerate() {
+            let [x, y] = self.camera.normalized_from_pixel(*m);
+            let [xd, yd] = self.camera.normalized_from_pixel(*d);
+            l.fixed_view_mut::<2, 6>(2 * i, 0)
+                .copy_from(&interaction_matrix(x, y, *z));
+            e[2 * i] = x - xd;
+            e[2 * i + 1] = y - yd;
+            sum_sq_px += (m[0] - d[0]).powi(2) + (m[1] - d[1]).powi(2);
+        }
+        let rms = if n > 0 {
+            (sum_sq_px / n as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+        (l, e, rms, n)
+    }
+}
+
+/// v_c = -lambda L^+ e with the DLS inverse (eqs. 3.21, C.1, C.3).
+pub fn camera_twist(
+    l: &DMatrix<f64>,
+    e: &DVector<f64>,
+    gains: &IbvsGains,
+) -> Result<Vector6<f64>, IbvsError> {
+    let l_inv = dls_inverse_dyn(l, gains.dls_kappa_max, gains.dls_eps)
+        .ok_or(IbvsError::Dls("the interaction matrix L"))?;
+    let v = -gains.lambda_per_s * (l_inv * e);
+    let twist = Vector6::from_column_slice(v.as_slice());
+    twist
+        .iter()
+        .all(|c| c.is_finite())
+        .then_some(twist)
+        .ok_or(IbvsError::NotFinite)
+}
+
+/// qd = J_c(q)^+ v_c with the DLS inverse of the model camera Jacobian.
+pub fn joint_velocity(
+    model: &IbvsModel,
+    q: &JointVector,
+    camera_twist: &Vector6<f64>,
+    gains: &IbvsGains,
+) -> Result<JointVector, IbvsError> {
+    let j_c = model.arm.jacobian_camera(q, &model.e_t_c);
+    let j_inv = dls_inverse(&j_c, gains.dls_kappa_max, gains.dls_eps)
+        .ok_or(IbvsError::Dls("the camera Jacobian J_c"))?;
+    let qd = j_inv * camera_twist;
+    let qd: JointVector = std::array::from_fn(|i| qd[i]);
+    qd.iter()
+        .all(|v| v.is_finite())
+        .then_some(qd)
+        .ok_or(IbvsError::NotFinite)
+}
+
+/// Scales the whole qd by one factor s in (0, 1] so that |qd_j| <= limit_j
+/// for every joint; returns (s qd, s). Keeps the direction of the law.
+pub fn scale_to_limits(qd: &JointVector, limit: &JointVector) -> (JointVector, f64) {
+    let s = qd
+        .iter()
+        .zip(limit)
+        .filter(|(v, _)| v.abs() > 0.0)
+        .map(|(v, l)| l / v.abs())
+        .fold(1.0_f64, f64::min);
+    (qd.map(|v| v * s), s)
+}
+
+/// qd_ref + s (qd - qd_ref) with one factor s in (0, 1] so that no joint's
+/// velocity changes by more than `max_change_j` in one segment; returns
+/// (velocity, s). A convex combination: inside the velocity limits if both
+/// ends are.
+pub fn limit_velocity_change(
+    qd_ref: &JointVector,
+    qd: &JointVector,
+    max_change: &JointVector,
+) -> (JointVector, f64) {
+    let change: JointVector = std::array::from_fn(|j| qd[j] - qd_ref[j]);
+    let (change, s) = scale_to_limits(&change, max_change);
+    (std::array::from_fn(|j| qd_ref[j] + change[j]), s)
+}
+
+/// Largest velocity change per segment of duration `dt_s` that keeps the
+/// joint server's quintic within `fraction` of the acceleration limits.
+pub fn max_velocity_change(qdd_max: &JointVector, fraction: f64, dt_s: f64) -> JointVector {
+    qdd_max.map(|a| fraction * a * dt_s / QUINTIC_PEAK_ACCEL_FACTOR)
+}
+
+/// Segment end for a command qd from the reference (q_r, qd_r, qdd_r):
+/// q_r + (qd_r + qd) dt / 2 + qdd_r dt^2 / 12, the displacement of the cubic
+/// Hermite velocity blend from (qd_r, qdd_r) to (qd, 0). The joint server's
+/// quintic to it IS that blend: no velocity overshoot, peak acceleration
+/// 1.5 |qd - qd_r| / dt from rest. In steady state (q_r = q_k, qd_r = qd,
+/// qdd_r = 0) this is q_k + qd dt; q_k + qd dt itself would overshoot the
+/// velocity by 51 % of each change and miss the reference's lead over q_k.
+pub fn segment_target_rad(reference: &JointRef, qd: &JointVector, dt_s: f64) -> JointVector {
+    std::array::from_fn(|j| {
+        let r = (reference.q[j], reference.qd[j], reference.qdd[j]);
+        r.0 + 0.5 * (r.1 + qd[j]) * dt_s + r.2 * dt_s * dt_s / 12.0
+    })
+}
+
+/// Whether the joint server's quintic from `reference` to (`target`, `qd`,
+/// 0) over `dt_s` stays within [`SEGMENT_LIMIT_SHARE`] of the velocity and
+/// acceleration limits (its own check, DESIGN §9; joint limits are not ours).
+pub fn segment_fits(
+    reference: &JointRef,
+    target: &JointVector,
+    qd: &JointVector,
+    dt_s: f64,
+    gains: &IbvsGains,
+) -> bool {
+    let Some(segment) = Quintic::new(reference, target, qd, dt_s) else {
+        return false;
+    };
+    let ext = segment.extrema();
+    (0..6).all(|j| {
+        ext.qd_abs_max_rad_s[j] <= SEGMENT_LIMIT_SHARE * gains.qd_max_rad_s[j]
+            && ext.qdd_abs_max_rad_s2[j] <= SEGMENT_LIMIT_SHARE * gains.qdd_max_rad_s2[j]
+    })
+}
+
+/// The command for a desired qd: the velocity change from the reference is
+/// bounded ([`max_velocity_change`]) and, if the resulting quintic still
+/// does not fit ([`segment_fits`]), halved until it does. Returns (q_target,
+/// qd, change scale, fits).
+pub fn shape_segment(
+    reference: &JointRef,
+    qd_desired: &JointVector,
+    gains: &IbvsGains,
+    dt_s: f64,
+) -> (JointVector, JointVector, f64, bool) {
+    let max_change = max_velocity_change(&gains.qdd_max_rad_s2, gains.accel_fraction, dt_s);
+    let (mut qd, mut scale) = limit_velocity_change(&reference.qd, qd_desired, &max_change);
+    for _ in 0..SHAPING_HALVINGS {
+        let target = segment_target_rad(reference, &qd, dt_s);
+        if segment_fits(reference, &target, &qd, dt_s, gains) {
+            return (target, qd, scale, true);
+        }
+        scale *= 0.5;
+        qd = std::array::from_fn(|j| reference.qd[j] + 0.5 * (qd[j] - reference.qd[j]));
+    }
+    let qd = reference.qd;
+    let target = segment_target_rad(reference, &qd, dt_s);
+    let fits = segment_fits(reference, &target, &qd, dt_s, gains);
+    (target, qd, 0.0, fits)
+}
+
+/// A stop from the reference: (q_target, duration) reaching rest. At rest
+/// this is (q_r, dt) (stop in place); while moving it is the blend of
+/// [`segment_target_rad`] to qd = 0, lengthened beyond dt to stay within
+/// `accel_fraction` of the acceleration limits (doubled further if its
+/// quintic still does not fit).
+pub fn stop_segment(reference: &JointRef, gains: &IbvsGains, dt_s: f64) -> (JointVector, f64) {
+    let mut duration_s = reference
+        .qd
+        .iter()
+        .zip(&gains.qdd_max_rad_s2)
+        .map(|(v, a)| QUINTIC_PEAK_ACCEL_FACTOR * v.abs() / (gains.accel_fraction * a))
+        .filter(|t| t.is_finite())
+        .fold(dt_s, f64::max);
+    let rest = [0.0; 6];
+    for _ in 0..SHAPING_HALVINGS {
+        let target = segment_target_rad(reference, &rest, duration_s);
+        if segment_fits(reference, &target, &rest, duration_s, gains) {
+            break;
+        }
+        duration_s *= 2.0;
+    }
+    (segment_target_rad(reference, &rest, duration_s), duration_s)
+}
+
+/// One IBVS step: depths, eq. 3.21 through both DLS inverses, velocity
+/// scaling and the segment shaping.
+pub fn step(
+    model: &IbvsModel,
+    gains: &IbvsGains,
+    inputs: &StepInputs,
+) -> Result<StepOutput, IbvsError> {
+    let depths = model.depths_m(&inputs.q_exposure_rad, inputs.b_t_o);
+    let (l, e, rms_px, used) = model.stacked(inputs.measured_px, inputs.desired_px, &depths);
+    let needed = gains.min_features.max(1);
+    if used < needed {
+        return Err(IbvsError::TooFewFeatures { used, needed });
+    }
+    let twist = camera_twist(&l, &e, gains)?;
+    let qd_law = joint_velocity(model, &inputs.q_rad, &twist, gains)?;
+    let limit = gains.qd_max_rad_s.map(|v| v * gains.velocity_fraction);
+    let (qd_scaled, velocity_scale) = scale_to_limits(&qd_law, &limit);
+    let (q_target_rad, qd, change_scale, segment_feasible) =
+        shape_segment(&inputs.reference, &qd_scaled, gains, inputs.dt_s);
+    if !(qd.iter().chain(&q_target_rad).all(|v| v.is_finite())) {
+        return Err(IbvsError::NotFinite);
+    }
+    Ok(StepOutput {
+        camera_twist: twist,
+        qd_law_rad_s: qd_law,
+        qd_rad_s: qd,
+        q_target_rad,
+        segment_feasible,
+        velocity_scale,
+        change_scale,
+        rms_px,
+        features_used: used,
+    })
+}
+
+mod finish;
+pub use finish::FinishDetector;
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,175 @@
+//! The thesis experiment end to end, as `./run.sh` runs it: teach, then the
+//! full process set (recorder, joint server, camera, tracker, observer, dcc,
+//! controller). Every assertion is read back from the run record.
+//!
+//! Velocities stay at the scenarios' 5 % (conrod converges in about 20 s,
+//! sim65 in about 10 s here). The pipelines run one at a time: two at once
+//! would share the 2 cores of the CI machine.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Duration;
+
+use cavs_tests::{config, run_to_end, scenario_variant, scratch, unique_ns};
+use common::msg::control_state;
+use common::record::{Record, RunSummary, summarize_run_dir};
+
+static ONE_PIPELINE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+struct Run {
+    success: bool,
+    out: String,
+    dir: PathBuf,
+    summary: RunSummary,
+}
+
+fn run_experiment(tag: &str, scenario: &Path, extra: &[&str]) -> Run {
+    let _one = ONE_PIPELINE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    let runs = scratch(tag);
+    let ns = unique_ns(tag);
+    let mut args = vec![
+        "--scenario",
+        scenario.to_str().expect("utf8"),
+        "--runs-dir",
+        runs.to_str().expect("utf8"),
+        "--ns",
+        &ns,
+        "--timeout-s",
+        "150",
+    ];
+    args.extend_from_slice(extra);
+    let (status, out, err) = run_to_end("launcher", &args, Duration::from_secs(240));
+    let dirs: Vec<_> = std::fs::read_dir(&runs)
+        .expect("runs dir")
+        .flatten()
+        .collect();
+    assert_eq!(dirs.len(), 1, "{out}\n{err}");
+    let dir = dirs[0].path();
+    let summary =
+        summarize_run_dir(&dir).unwrap_or_else(|e| panic!("no summary: {e}\n{out}\n{err}"));
+    println!("{}", summary.to_text());
+    Run {
+        success: status.success(),
+        out: format!("{out}\n{err}"),
+        dir,
+        summary,
+    }
+}
+
+/// What a user relies on after a successful run of the experiment.
+fn assert_converged_safely(run: &Run) {
+    let s = &run.summary;
+    assert!(run.success, "run failed:\n{}", run.out);
+    assert!(s.converged, "not converged: {}", s.converged_reason);
+    let rms = s.final_rms_px.expect("final RMS");
+    assert!(rms <= 1.0, "final RMS {rms} px");
+    let clearance = s.min_true_clearance_m.expect("true clearance recorded");
+    assert!(clearance > 0.0 && !s.collision, "collision: {clearance} m");
+    assert!(
+        s.limits_respected,
+        "limits: {:?} {:?}",
+        s.max_joint_limit_ratio, s.max_velocity_limit_ratio
+    );
+    assert!(s.max_joint_limit_ratio.is_some_and(|r| r <= 1.0));
+    assert!(s.max_velocity_limit_ratio.is_some_and(|r| r <= 1.0));
+    assert_eq!(s.fov_exits, 0, "a feature left the frame");
+    assert!(run.dir.join("summary.json").is_file() && run.dir.join("reference.png").is_file());
+    // The summary was printed by run.sh itself.
+    assert!(run.out.contains("converged"), "{}", run.out);
+}
+
+#[test]
+fn conrod_experiment_converges_without_collision_or_limit_violation() {
+    let run = run_experiment("cl-conrod", &config("conrod.toml"), &[]);
+    assert_converged_safely(&run);
+    // The commands really come from the controller, stamped with exposures.
+    let record = Record::open(&run.dir.join(common::record::RECORD_FILE)).expect("record");
+    let commands: Vec<_> = record.joint_commands().collect();
+    assert!(commands.len() > 100, "{} commands", commands.len());
+    assert!(
+        commands
+            .iter()
+            .all(|(_, c)| c.header.origin_ns != 0 || c.qd_target_rad_s == [0.0; 6])
+    );
+    let latency = run.summary.end_to_end_latency_ms.expect("latency");
+    assert!(latency.count > 100 && latency.p50 > 0.0);
+}
+
+#[test]
+fn sim65_experiment_converges_without_limit_violation() {
+    let run = run_experiment("cl-sim65", &config("sim65.toml"), &[]);
+    assert_converged_safely(&run);
+}
+
+#[test]
+fn ibvs_replaces_mpc_from_the_same_pipeline_file() {
+    let run = run_experiment("cl-ibvs", &config("sim65.toml"), &["--replace", "mpc=ibvs"]);
+    let s = &run.summary;
+    let record = Record::open(&run.dir.join(common::record::RECORD_FILE)).expect("record");
+    assert!(
+        record.control_status().count() > 10,
+        "ibvs published no control status"
+    );
+    assert!(
+        record.joint_commands().count() > 10,
+        "ibvs sent no commands"
+    );
+    let ibvs_log = std::fs::read_to_string(run.dir.join("mpc.log")).expect("controller log");
+    assert!(
+        ibvs_log.contains("ibvs"),
+        "the controller log is not ibvs':\n{ibvs_log}"
+    );
+    println!(
+        "ibvs on sim65: converged {} ({}), final RMS {:?} px, limits respected {}",
+        s.converged, s.converged_reason, s.final_rms_px, s.limits_respected
+    );
+}
+
+/// Textbook 1 and a bar at the height of the wrist's straight route
+/// (the route the unobstructed run takes passes the bar's place 0.2 of the
+/// way down).
+const BLOCKED_OBSTACLES: &str = r#"[model.collision]
+obstacles = [
+    { name = "textbook_1", size_m = [0.255, 0.175, 0.025], pose = { xyz_m = [-0.030, 0.570, 0.185], rot_deg = "Rz(60)" } },
+    { name = "textbook_2", size_m = [0.235, 0.190, 0.025], pose = { xyz_m = [-0.025, 0.450, 0.160], rot_deg = "Rz(95)" } },
+    { name = "binder", size_m = [0.290, 0.270, 0.040], pose = { xyz_m = [-0.040, 0.440, 0.120], rot_deg = "" } },
+    { name = "pliers", size_m = [0.165, 0.075, 0.020], pose = { xyz_m = [0.110, 0.440, 0.150], rot_deg = "Rz(60)" } },
+    { name = "table", size_m = [2.0, 2.0, 0.05], pose = { xyz_m = [0.0, 0.0, 0.075], rot_deg = "" }, excluded_parts = ["shoulder"] },
+    { name = "bar", size_m = [0.10, 0.06, 0.04], pose = { xyz_m = [-0.08, 0.52, 0.60], rot_deg = "" } },
+]
+
+"#;
+
+#[test]
+fn a_blocked_route_reaches_the_goal_or_stops_with_a_reason_and_never_collides() {
+    let dir = scratch("cl-blocked-cfg");
+    let scenario = scenario_variant(
+        "conrod.toml",
+        &[(
+            "[model.mpc]\n",
+            &format!("{BLOCKED_OBSTACLES}[model.mpc]\n"),
+        )],
+        &dir,
+        "conrod_blocked.toml",
+    );
+    let run = run_experiment("cl-blocked", &scenario, &[]);
+    let s = &run.summary;
+    let clearance = s.min_true_clearance_m.expect("true clearance recorded");
+    assert!(clearance > 0.0 && !s.collision, "collision: {clearance} m");
+    assert!(s.limits_respected);
+    if !s.converged {
+        let record = Record::open(&run.dir.join(common::record::RECORD_FILE)).expect("record");
+        let (_, last) = record.control_status().last().expect("control status");
+        assert!(
+            control_state::is_final(last.state) && last.state != control_state::CONVERGED,
+            "the controller neither converged nor stopped: {}",
+            control_state::name(last.state)
+        );
+        let reason = common::msg::read_text(&last.reason);
+        assert!(!reason.is_empty(), "stopped without a reason");
+        assert!(!run.success, "a stop must fail the run");
+        println!("blocked route: stopped: {reason}");
+    }
+}
