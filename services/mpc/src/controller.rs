@@ -6,7 +6,8 @@ use common::config::MpcConfig;
 use common::robot::JointVector;
 use nalgebra::Isometry3;
 
-use crate::cost::{FovBox, StepProblem, flatten, unflatten};
+use crate::cost::{Evaluation, FovBox, StepProblem, flatten, unflatten};
+use crate::elastic::Seed;
 use crate::error::MpcError;
 use crate::finish::rms_px;
 use crate::horizon::Horizon;
@@ -77,6 +78,8 @@ pub struct MpcController {
     config: MpcConfig,
     qd_max_rad_s: JointVector,
     previous: Option<(JointVector, Vec<JointVector>)>,
+    /// The FOV rows near binding at the last QP (see `elastic::Seed`).
+    fov_seed: Seed,
 }
 
 /// Slack on the hard bounds when checking a warm start or q_k, rad, rad/s.
@@ -109,6 +112,7 @@ impl MpcController {
             config: config.clone(),
             qd_max_rad_s,
             previous: None,
+            fov_seed: Seed::default(),
         })
     }
 
@@ -123,6 +127,7 @@ impl MpcController {
     /// Forget the previous plan (no warm start at the next step).
     pub fn reset(&mut self) {
         self.previous = None;
+        self.fov_seed.clear();
     }
 
     /// One control step k: plan q(1|k)..q(Np|k) and return the next target.
@@ -177,38 +182,49 @@ impl MpcController {
             },
             fov_penalty: self.config.fov_slack_penalty,
         };
-        let (mut x, mut merit) = self.start(&problem, &bounds);
+        // The `mpc.*` trace spans time the phases for benches/mpc_step.rs;
+        // with trace level off each costs one cached interest check.
+        let (mut x, mut eval) = {
+            let _s = tracing::trace_span!("mpc.start").entered();
+            self.start(&problem, &bounds, &p_qk)
+        };
         let mut iterations = 0;
         for it in 0..self.config.sqp_max_iterations {
             if it > 0 && inputs.deadline_passed.is_some_and(|f| f()) {
                 break;
             }
-            let Some(lin) = problem.linearise(&x) else {
+            let lin = {
+                let _s = tracing::trace_span!("mpc.linearise").entered();
+                problem.linearise(&x)
+            };
+            let Some(lin) = lin else {
                 break;
             };
-            let d = match qp::solve(&problem, &lin, &bounds) {
+            let d = match qp::solve(&problem, &lin, &bounds, &mut self.fov_seed) {
                 Ok(d) => d,
                 Err(e) if it == 0 => return Err(MpcError::Solver(e)),
                 Err(_) => break,
             };
+            let _ls = tracing::trace_span!("mpc.line_search").entered();
             let x0 = flatten(&x);
             let accepted = [1.0, 0.5, 0.25, 0.125].into_iter().find_map(|alpha| {
                 let cand = unflatten(&(&x0 + alpha * &d));
-                let m = problem.merit(&cand);
-                (m < merit).then_some((cand, m))
+                let e = problem.evaluate(&cand)?;
+                (e.merit < eval.merit).then_some((cand, e))
             });
-            let Some((cand, m)) = accepted else { break };
-            let gain = merit - m;
+            let Some((cand, e)) = accepted else { break };
+            let gain = eval.merit - e.merit;
             x = cand;
-            merit = m;
+            eval = e;
             iterations += 1;
-            if gain <= SQP_RELATIVE_GAIN_STOP * merit.abs() || d.amax() < 1e-10 {
+            if gain <= SQP_RELATIVE_GAIN_STOP * eval.merit.abs() || d.amax() < 1e-10 {
                 break;
             }
         }
+        let _s = tracing::trace_span!("mpc.output").entered();
         let out = self.output(
             &problem,
-            &x,
+            &eval,
             &bounds,
             inputs.extra_bounds.is_some(),
             iterations,
@@ -235,24 +251,24 @@ impl MpcController {
     }
 
     /// The better (by merit) of holding still and the shifted previous plan,
-    /// if that satisfies the hard bounds.
-    fn start(&self, problem: &StepProblem<'_>, b: &HardBounds) -> (Vec<JointVector>, f64) {
+    /// if that satisfies the hard bounds; `p_qk` = p(q_k).
+    fn start(
+        &self,
+        problem: &StepProblem<'_>,
+        b: &HardBounds,
+        p_qk: &[[f64; 2]],
+    ) -> (Vec<JointVector>, Evaluation) {
         let hold = vec![problem.q_k; self.horizon.nc()];
-        let hold_merit = problem.merit(&hold);
+        let hold_eval = problem.evaluate_hold(p_qk);
         let warm = self
             .previous
             .as_ref()
-            .map(|(q_prev, x_prev)| self.horizon.shifted(q_prev, x_prev));
-        match warm.filter(|w| self.feasible(&problem.q_k, w, b)) {
-            Some(w) => {
-                let m = problem.merit(&w);
-                if m < hold_merit {
-                    (w, m)
-                } else {
-                    (hold, hold_merit)
-                }
-            }
-            None => (hold, hold_merit),
+            .map(|(q_prev, x_prev)| self.horizon.shifted(q_prev, x_prev))
+            .filter(|w| self.feasible(&problem.q_k, w, b))
+            .and_then(|w| problem.evaluate(&w).map(|e| (w, e)));
+        match warm {
+            Some((w, e)) if e.merit < hold_eval.merit => (w, e),
+            _ => (hold, hold_eval),
         }
     }
 
@@ -270,20 +286,20 @@ impl MpcController {
     fn output(
         &self,
         problem: &StepProblem<'_>,
-        x: &[JointVector],
+        eval: &Evaluation,
         b: &HardBounds,
         has_extra: bool,
         iterations: u32,
         rms: f64,
     ) -> StepOutput {
         let h = &self.horizon;
-        let positions = h.positions(&problem.q_k, x);
-        let velocities = h.velocities(&problem.q_k, x);
+        let positions = eval.positions.clone();
+        let velocities = &eval.velocities;
         let lim = self.model.arm.limits();
         let tol = 1e-6;
         let mut active = ActiveConstraints::default();
         let mut fov_violation_px = 0.0_f64;
-        for q in &positions {
+        for (q, p) in positions.iter().zip(&eval.features) {
             for (r, qr) in q.iter().enumerate() {
                 let at_lo = *qr <= b.q_lo_rad[r] + tol;
                 let at_hi = *qr >= b.q_hi_rad[r] - tol;
@@ -292,15 +308,12 @@ impl MpcController {
                 active.joint_limit |= (at_lo && limit_lo) || (at_hi && limit_hi);
                 active.extra_bounds |= has_extra && ((at_lo && !limit_lo) || (at_hi && !limit_hi));
             }
-            if let Some(p) = self.model.features(q, problem.b_t_o) {
-                let v = problem.fov.violation_px(&p);
-                let near = p.iter().any(|[u, w]| {
-                    (u - problem.fov.u_min_px).min(problem.fov.u_max_px - u) < 0.5
-                        || (w - problem.fov.v_min_px).min(problem.fov.v_max_px - w) < 0.5
-                });
-                active.fov |= near;
-                fov_violation_px = fov_violation_px.max(v);
-            }
+            let near = p.iter().any(|[u, w]| {
+                (u - problem.fov.u_min_px).min(problem.fov.u_max_px - u) < 0.5
+                    || (w - problem.fov.v_min_px).min(problem.fov.v_max_px - w) < 0.5
+            });
+            active.fov |= near;
+            fov_violation_px = fov_violation_px.max(problem.fov.violation_px(p));
         }
         active.fov_slack = fov_violation_px > 1e-3;
         active.velocity_limit = velocities[..h.distinct_velocities()]
@@ -309,7 +322,7 @@ impl MpcController {
         StepOutput {
             q_target_rad: positions[0],
             qd_target_rad_s: velocities[1.min(h.np() - 1)],
-            cost: problem.cost(x).unwrap_or(f64::INFINITY),
+            cost: eval.cost,
             predicted_q_rad: positions,
             fov_violation_px,
             iterations,

@@ -57,6 +57,22 @@ pub struct StepProblem<'a> {
     pub fov_penalty: f64,
 }
 
+/// The nonlinear cost terms at one x, kept so that the line search's
+/// kinematics serve the step's output too.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// q(1|k)..q(Np|k).
+    pub positions: Vec<JointVector>,
+    /// qdot(0|k)..qdot(Np-1|k), rad/s.
+    pub velocities: Vec<JointVector>,
+    /// p(q(i|k)) per step.
+    pub features: Vec<Vec<[f64; 2]>>,
+    /// C(x).
+    pub cost: f64,
+    /// C(x) + penalty x sum of per-step FOV violations.
+    pub merit: f64,
+}
+
 /// The Gauss-Newton model of C around x: C(x + d) ~ C + g^T d + 1/2 d^T H d.
 #[derive(Debug, Clone)]
 pub struct Linearisation {
@@ -78,31 +94,47 @@ impl StepProblem<'_> {
         6 * self.horizon.nc()
     }
 
-    /// C(x), `None` if a model point leaves the front of the camera.
-    pub fn cost(&self, x: &[JointVector]) -> Option<f64> {
-        let (cost, _) = self.cost_and_fov(x)?;
-        Some(cost)
+    /// The nonlinear terms at x (C(x) and the line-search merit of the
+    /// elastic problem), `None` if a model point leaves the front
+    /// of the camera.
+    pub fn evaluate(&self, x: &[JointVector]) -> Option<Evaluation> {
+        let positions = self.horizon.positions(&self.q_k, x);
+        let features = positions
+            .iter()
+            .map(|q| self.model.features(q, self.b_t_o))
+            .collect::<Option<Vec<_>>>()?;
+        let velocities = self.horizon.velocities(&self.q_k, x);
+        Some(self.evaluation(positions, velocities, features))
     }
 
-    /// C(x) + penalty x sum of per-step FOV violations; +inf if a point
-    /// is behind the camera. The line-search merit of the elastic problem.
-    pub fn merit(&self, x: &[JointVector]) -> f64 {
-        match self.cost_and_fov(x) {
-            Some((c, v)) => c + self.fov_penalty * v,
-            None => f64::INFINITY,
-        }
+    /// [`Self::evaluate`] of holding still, x = (q_k, .., q_k), from
+    /// p(q_k): every predicted step sees it and nothing moves, so no
+    /// kinematics is needed.
+    pub fn evaluate_hold(&self, p_qk: &[[f64; 2]]) -> Evaluation {
+        let np = self.horizon.np();
+        self.evaluation(
+            vec![self.q_k; np],
+            vec![[0.0; 6]; np],
+            vec![p_qk.to_vec(); np],
+        )
     }
 
-    fn cost_and_fov(&self, x: &[JointVector]) -> Option<(f64, f64)> {
-        let mut image = 0.0;
-        let mut fov = 0.0;
-        for q in self.horizon.positions(&self.q_k, x) {
-            let p = self.model.features(&q, self.b_t_o)?;
-            image += self.image_cost(&p);
-            fov += self.fov.violation_px(&p);
+    fn evaluation(
+        &self,
+        positions: Vec<JointVector>,
+        velocities: Vec<JointVector>,
+        features: Vec<Vec<[f64; 2]>>,
+    ) -> Evaluation {
+        let image: f64 = features.iter().map(|p| self.image_cost(p)).sum();
+        let fov: f64 = features.iter().map(|p| self.fov.violation_px(p)).sum();
+        let cost = image + self.velocity_cost(&velocities);
+        Evaluation {
+            positions,
+            velocities,
+            features,
+            cost,
+            merit: cost + self.fov_penalty * fov,
         }
-        let effort = self.velocity_cost(&self.horizon.velocities(&self.q_k, x));
-        Some((image + effort, fov))
     }
 
     fn image_cost(&self, p: &[[f64; 2]]) -> f64 {

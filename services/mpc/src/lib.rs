@@ -10,11 +10,13 @@
 
 mod controller;
 mod cost;
+mod elastic;
 mod error;
 mod finish;
 mod horizon;
 mod prediction;
 mod qp;
+mod stall;
 
 #[cfg(test)]
 mod tests;
@@ -25,3 +27,4 @@ pub use error::MpcError;
 pub use finish::{FinishDetector, rms_px};
 pub use horizon::Horizon;
 pub use prediction::{FeatureJacobians, PredictionModel};
+pub use stall::StallDetector;

@@ -43,6 +43,10 @@ struct Args {
     /// iterating (the first iteration always runs).
     #[arg(long, default_value_t = 0.5)]
     budget_fraction: f64,
+    /// Stop the arm with a reason when the feature error has not improved
+    /// for this long (a blocked route, a local minimum), s.
+    #[arg(long, default_value_t = 10.0)]
+    stall_timeout_s: f64,
 }
 
 fn main() {
@@ -60,6 +64,12 @@ fn main() {
         fail(&format!(
             "--budget-fraction: {} is outside (0, 1]",
             args.budget_fraction
+        ));
+    }
+    if !(args.stall_timeout_s > 0.0 && args.stall_timeout_s.is_finite()) {
+        fail(&format!(
+            "--stall-timeout-s: {} is not a positive number of seconds",
+            args.stall_timeout_s
         ));
     }
     let m = &scenario.model;
@@ -108,6 +118,7 @@ fn main() {
         use_dcc: !args.no_dcc,
         dcc_timeout: std::time::Duration::from_secs_f64(args.dcc_timeout_ms * 1e-3),
         budget_fraction: args.budget_fraction,
+        stall_window_s: args.stall_timeout_s,
         limits: common::trajectory::CommandLimits {
             q_min_rad: scenario.robot.q_min_rad,
             q_max_rad: scenario.robot.q_max_rad,

@@ -4,7 +4,7 @@
 
 use common::camera::CameraIntrinsics;
 use common::robot::{ArmModel, JointVector};
-use nalgebra::{Isometry3, Matrix2x6, Point3};
+use nalgebra::{Isometry3, Matrix2x6, Matrix6, Point3, Vector3};
 
 /// The controller's model of robot, camera and object points.
 #[derive(Debug, Clone)]
@@ -47,16 +47,39 @@ impl PredictionModel {
     }
 
     /// p(q) and d p / d q (image Jacobian x robot Jacobian), `None` if a
-    /// point is not in front of the camera.
+    /// point is not in front of the camera. The same as
+    /// `CameraIntrinsics::pixel_jacobians`, but from one forward-kinematics
+    /// pass: that one runs the DH chain three times (camera pose, flange
+    /// pose, base Jacobian), which was most of the linearisation time.
     pub fn features_and_jacobians(
         &self,
         q: &JointVector,
         b_t_o: &Isometry3<f64>,
     ) -> Option<FeatureJacobians> {
+        let frames = self.arm.link_frames(q);
+        let b_t_c = frames[6] * self.e_t_c;
+        let c_r_b = b_t_c.rotation.inverse().to_rotation_matrix();
+        let p_c = b_t_c.translation.vector;
+        // Joint r turns about z of DH frame r: the camera origin moves with
+        // z x (p_c - p_r), the camera turns with z; both in camera coordinates.
+        let mut j_camera = Matrix6::zeros();
+        for (r, frame) in frames.iter().take(6).enumerate() {
+            let z = frame.rotation * Vector3::z();
+            let v = c_r_b * z.cross(&(p_c - frame.translation.vector));
+            j_camera.fixed_view_mut::<3, 1>(0, r).copy_from(&v);
+            j_camera
+                .fixed_view_mut::<3, 1>(3, r)
+                .copy_from(&(c_r_b * z));
+        }
+        let c_t_o = b_t_c.inverse() * b_t_o;
         let (uv_px, d_uv_dq) = self
-            .camera
-            .pixel_jacobians(&self.arm, q, &self.e_t_c, b_t_o, &self.object_points_m)
-            .into_iter()
+            .object_points_m
+            .iter()
+            .map(|o_p| {
+                let p = c_t_o * o_p;
+                let uv = self.camera.project(&p)?;
+                Some((uv, self.camera.pixel_interaction_matrix(&p)? * j_camera))
+            })
             .collect::<Option<Vec<_>>>()?
             .into_iter()
             .unzip();

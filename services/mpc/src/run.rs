@@ -16,7 +16,9 @@ use common::msg::{
 };
 use common::timing::now_ns;
 use common::trajectory::{CommandLimits, JointRef, velocity_command};
-use mpc::{FinishDetector, JointBox, MpcController, MpcError, StepInputs, StepOutput};
+use mpc::{
+    FinishDetector, JointBox, MpcController, MpcError, StallDetector, StepInputs, StepOutput,
+};
 use nalgebra::Isometry3;
 
 /// Frame period assumed for the SQP time budget (the camera's 30 Hz).
@@ -35,6 +37,8 @@ pub struct Settings {
     pub use_dcc: bool,
     pub dcc_timeout: Duration,
     pub budget_fraction: f64,
+    /// Stop when the feature error has not improved for this long, s.
+    pub stall_window_s: f64,
     /// What the joint server accepts (it checks the whole segment).
     pub limits: CommandLimits,
 }
@@ -103,6 +107,9 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
     let n = controller.model().len();
     let dt_s = s.config.dt_s;
     let mut finish = FinishDetector::new(s.config.convergence_rms_px, s.config.convergence_hold_s);
+    // A converging run's slow tail (a few times the threshold) is no stall.
+    let mut stall = StallDetector::new(s.stall_window_s, 4.0 * s.config.convergence_rms_px);
+    let mut last_bounded_ns: Option<u64> = None;
     let mut joint: Option<JointState> = None;
     let mut b_t_o = s.rough_b_t_o;
     let started_ns = now_ns();
@@ -224,6 +231,39 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             c.q_target_rad = command.q_target_rad;
         })?;
         status.record_cycle(now.saturating_sub(features.header.origin_ns), solve_ns);
+        if planned.joint_box.is_some() {
+            last_bounded_ns = Some(now);
+        }
+        if !converged && stall.update(out.rms_px, elapsed_s) {
+            let blocked =
+                last_bounded_ns.is_some_and(|t| now - t < (s.stall_window_s * 1e9) as u64);
+            let (state, cause) = if blocked {
+                (
+                    control_state::STOPPED_COLLISION,
+                    "route blocked: the collision-free joint boxes allowed no progress",
+                )
+            } else {
+                (
+                    control_state::STOPPED_FAULT,
+                    "no progress (constraints or a local minimum)",
+                )
+            };
+            let why = Stop::new(
+                state,
+                format!(
+                    "{cause} for {:.1} s, RMS {:.2} px",
+                    stall.since_progress_s(),
+                    out.rms_px
+                ),
+            );
+            return Ok(stop(
+                &ports,
+                Some(&js),
+                dt_s,
+                step_k,
+                why.at_rms(out.rms_px),
+            ));
+        }
         if converged {
             let why = format!(
                 "RMS {:.3} px <= {} px for {} s",

@@ -57,8 +57,8 @@ fn gradient_matches_finite_differences() {
             let mut xm = x0.clone();
             xp[k] += h;
             xm[k] -= h;
-            let cp = problem.cost(&unflatten(&xp)).expect("projects");
-            let cm = problem.cost(&unflatten(&xm)).expect("projects");
+            let cost = |x| problem.evaluate(&unflatten(x)).expect("projects").cost;
+            let (cp, cm) = (cost(&xp), cost(&xm));
             let fd = (cp - cm) / (2.0 * h);
             let err = (fd - lin.gradient[k]).abs() / (1.0 + fd.abs().max(lin.gradient[k].abs()));
             worst = worst.max(err);

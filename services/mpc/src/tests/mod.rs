@@ -1,6 +1,8 @@
 //! Tests on the thesis 6.5 simulation setting (kinematic plant).
 
 mod closed_loop;
+mod conrod;
+mod fast_paths;
 mod gradient;
 mod inputs;
 mod scenario;

@@ -81,8 +81,39 @@ pub fn run(
     max_steps: usize,
     stop_rms_px: f64,
 ) -> Run {
+    let scene = Scene {
+        true_b_t_o: true_b_t_o(),
+        desired_px: desired_px(),
+    };
+    run_scene(
+        &scene,
+        config,
+        scale,
+        q_start,
+        b_t_o_model,
+        max_steps,
+        stop_rms_px,
+    )
+}
+
+/// The true object pose and the reference features of a closed-loop test.
+pub struct Scene {
+    pub true_b_t_o: Isometry3<f64>,
+    pub desired_px: Vec<[f64; 2]>,
+}
+
+/// [`run`] on another scene (e.g. the conrod experiment of 6.9).
+pub fn run_scene(
+    scene: &Scene,
+    config: &MpcConfig,
+    scale: f64,
+    q_start: JointVector,
+    b_t_o_model: &Isometry3<f64>,
+    max_steps: usize,
+    stop_rms_px: f64,
+) -> Run {
     let truth = model();
-    let desired = desired_px();
+    let desired = scene.desired_px.clone();
     let qd_max = qd_max(scale);
     let mut ctrl = MpcController::new(config, model(), qd_max).expect("valid controller");
     let limits = *truth.arm.limits();
@@ -93,7 +124,7 @@ pub fn run(
     let mut slack_steps = 0;
     for _ in 0..max_steps {
         let measured: Vec<Option<[f64; 2]>> = truth
-            .features(&q, &true_b_t_o())
+            .features(&q, &scene.true_b_t_o)
             .expect("plant sees the object")
             .into_iter()
             .map(Some)
@@ -112,7 +143,11 @@ pub fn run(
         slack_steps += usize::from(out.active.fov_slack);
         let mut prev = q;
         for qi in &out.predicted_q_rad {
-            assert!(limits.contains(qi), "plan outside joint limits: {qi:?}");
+            // Up to the QP's feasibility tolerance (1e-8 relative).
+            let inside = (0..6).all(|r| {
+                qi[r] >= limits.q_min_rad[r] - 1e-9 && qi[r] <= limits.q_max_rad[r] + 1e-9
+            });
+            assert!(inside, "plan outside joint limits: {qi:?}");
             for r in 0..6 {
                 let dq = (qi[r] - prev[r]).abs();
                 assert!(
