@@ -182,13 +182,18 @@ impl DynamicCollisionCheck for CollisionModel {
         let first_step = self.collision_free_box(q_current, first_target);
         let mut certified_steps = 0;
         if let BoxResult::Free { .. } = first_step {
+            // Each configuration's distance once: consecutive segments share ends.
+            let radii = self.radius_bounds();
             let mut from = q_current;
+            let mut d_from = self.usable_distance_m(q_current);
             for q in plan {
-                if !self.segment_free(from, q) {
+                let d_to = self.usable_distance_m(q);
+                if !(d_from > 0.0 && segment_is_free(&radii, from, q, d_from, d_to)) {
                     break;
                 }
                 certified_steps += 1;
                 from = q;
+                d_from = d_to;
             }
         }
         PlanCertificate {

@@ -127,8 +127,8 @@ mod tests {
     #[test]
     fn a_configuration_in_collision_must_not_move() {
         let m = model();
-        // Arm folded down onto the table top (z = 0.10 m).
-        let q = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        // Upper arm level, forearm folded straight down through the table top.
+        let q = [0.0, 0.0, -std::f64::consts::PI, 0.0, 0.0, 0.0];
         assert!(
             m.distance(&q) <= m.safety_margin_m(),
             "d = {}",

@@ -9,6 +9,8 @@
 //! exits non-zero if vision is lost, the QP fails or the collision check
 //! forbids motion; exits 0 once converged.
 
+mod checked;
+mod report;
 mod run;
 
 use std::path::PathBuf;

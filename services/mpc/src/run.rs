@@ -4,21 +4,20 @@
 
 use std::time::Duration;
 
+use crate::checked::{Stop, plan};
+use crate::report::{fill_status, stop};
 use common::bus::{
     Bus, BusError, Client, CollisionCheck, Publisher, SHUTDOWN_POLL, install_shutdown_handler,
     shutdown_requested,
 };
 use common::config::MpcConfig;
 use common::msg::{
-    CollisionRequest, ControlStatus, Features, JointCommand, JointState, MAX_PLAN_STEPS,
-    PoseEstimate, active_constraint, collision_verdict, control_state, process_state, rejection,
-    write_text,
+    ControlStatus, Features, JointCommand, JointState, PoseEstimate, control_state, process_state,
+    rejection,
 };
 use common::timing::now_ns;
 use common::trajectory::{CommandLimits, JointRef, velocity_command};
-use mpc::{
-    FinishDetector, JointBox, MpcController, MpcError, StallDetector, StepInputs, StepOutput,
-};
+use mpc::{FinishDetector, MpcController, StallDetector, StepInputs};
 use nalgebra::Isometry3;
 
 /// Frame period assumed for the SQP time budget (the camera's 30 Hz).
@@ -43,36 +42,13 @@ pub struct Settings {
     pub limits: CommandLimits,
 }
 
-/// How a step ended when the arm must stop.
-struct Stop {
-    state: u32,
-    reason: String,
-    /// The last measured RMS feature error, px (NaN if unknown).
-    rms_px: f64,
-}
-
-impl Stop {
-    fn new(state: u32, reason: impl Into<String>) -> Self {
-        Stop {
-            state,
-            reason: reason.into(),
-            rms_px: f64::NAN,
-        }
-    }
-
-    fn at_rms(mut self, rms_px: f64) -> Self {
-        self.rms_px = rms_px;
-        self
-    }
-}
-
-struct Ports {
-    joint_state: common::bus::Subscriber<JointState>,
-    features: common::bus::Subscriber<Features>,
-    pose: common::bus::Subscriber<PoseEstimate>,
-    dcc: Option<Client<CollisionCheck>>,
-    command: Publisher<JointCommand>,
-    control: Publisher<ControlStatus>,
+pub struct Ports {
+    pub joint_state: common::bus::Subscriber<JointState>,
+    pub features: common::bus::Subscriber<Features>,
+    pub pose: common::bus::Subscriber<PoseEstimate>,
+    pub dcc: Option<Client<CollisionCheck>>,
+    pub command: Publisher<JointCommand>,
+    pub control: Publisher<ControlStatus>,
 }
 
 /// Runs until converged (exit code 0), stopped (1) or shut down (0).
@@ -288,176 +264,4 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
         Stop::new(control_state::STOPPED_FAULT, "shut down"),
     );
     Ok(0)
-}
-
-/// A step's plan with what the collision service said about it.
-struct Planned {
-    output: StepOutput,
-    dcc_verdict: u32,
-    dcc_ns: u64,
-    clearance_m: f64,
-    joint_box: Option<JointBox>,
-}
-
-/// One MPC step, checked by the collision service and re-solved inside its
-/// box when only part of the first step is certified (eq. 6.62).
-fn plan(
-    controller: &mut MpcController,
-    inputs: &StepInputs<'_>,
-    dcc: Option<&Client<CollisionCheck>>,
-    timeout: Duration,
-    origin_ns: u64,
-) -> Result<Planned, Stop> {
-    let output = controller.step(inputs).map_err(step_stop)?;
-    let Some(client) = dcc else {
-        return Ok(Planned {
-            output,
-            dcc_verdict: u32::MAX,
-            dcc_ns: 0,
-            clearance_m: f64::NAN,
-            joint_box: None,
-        });
-    };
-    let mut request = CollisionRequest {
-        q_current_rad: inputs.q_rad,
-        ..CollisionRequest::default()
-    };
-    let steps = output.predicted_q_rad.len().min(MAX_PLAN_STEPS);
-    request.steps = steps as u32;
-    request.plan_rad[..steps].copy_from_slice(&output.predicted_q_rad[..steps]);
-    let asked = now_ns();
-    let response = client.call(&request, origin_ns, timeout).map_err(|e| {
-        Stop::new(
-            control_state::STOPPED_COLLISION,
-            format!("collision service: {e}"),
-        )
-    })?;
-    let dcc_ns = now_ns() - asked;
-    match response.verdict {
-        collision_verdict::FREE => Ok(Planned {
-            output,
-            dcc_verdict: response.verdict,
-            dcc_ns,
-            clearance_m: response.clearance_m,
-            joint_box: None,
-        }),
-        collision_verdict::BOUNDED => {
-            let joint_box = JointBox {
-                q_min_rad: response.box_min_rad,
-                q_max_rad: response.box_max_rad,
-            };
-            let bounded = StepInputs {
-                extra_bounds: Some(&joint_box),
-                ..*inputs
-            };
-            let output = controller.step(&bounded).map_err(step_stop)?;
-            Ok(Planned {
-                output,
-                dcc_verdict: response.verdict,
-                dcc_ns,
-                clearance_m: response.clearance_m,
-                joint_box: Some(joint_box),
-            })
-        }
-        _ => Err(Stop::new(
-            control_state::STOPPED_COLLISION,
-            format!(
-                "model clearance {:.4} m is within the safety margin: the arm must not move",
-                response.clearance_m
-            ),
-        )),
-    }
-}
-
-fn step_stop(e: MpcError) -> Stop {
-    let state = match e {
-        MpcError::Solver(_) => control_state::STOPPED_INFEASIBLE,
-        _ => control_state::STOPPED_FAULT,
-    };
-    Stop::new(state, format!("MPC step: {e}"))
-}
-
-fn fill_status(
-    c: &mut ControlStatus,
-    step: u64,
-    state: u32,
-    p: &Planned,
-    solve_ns: u64,
-    measured: &[Option<[f64; 2]>],
-) {
-    let out = &p.output;
-    let a = &out.active;
-    let mut flags = 0;
-    for (on, bit) in [
-        (a.joint_limit, active_constraint::JOINT_LIMIT),
-        (a.velocity_limit, active_constraint::VELOCITY_LIMIT),
-        (a.extra_bounds, active_constraint::DCC_BOX),
-        (a.fov, active_constraint::FOV),
-        (a.fov_slack, active_constraint::FOV_SLACK),
-    ] {
-        if on {
-            flags |= bit;
-        }
-    }
-    c.step = step;
-    c.state = state;
-    c.active_flags = flags;
-    c.solve_ns = solve_ns - p.dcc_ns;
-    c.dcc_ns = p.dcc_ns;
-    c.sqp_iterations = out.iterations;
-    c.dcc_verdict = p.dcc_verdict;
-    c.cost = out.cost;
-    c.rms_px = out.rms_px;
-    c.clearance_m = p.clearance_m;
-    c.features_used = measured.iter().filter(|m| m.is_some()).count() as u32;
-    if let Some(b) = &p.joint_box {
-        c.box_min_rad = b.q_min_rad;
-        c.box_max_rad = b.q_max_rad;
-    }
-    c.q_target_rad = out.q_target_rad;
-    write_text(&mut c.reason, "");
-}
-
-/// Commands the arm to its stopping point at rest, reports why, and returns
-/// the exit code (0 only for convergence).
-fn stop(ports: &Ports, joint: Option<&JointState>, dt_s: f64, step: u64, why: Stop) -> i32 {
-    if why.state == control_state::CONVERGED {
-        tracing::info!("stopping: {}", why.reason);
-    } else {
-        tracing::error!(
-            "stopping the arm: {}: {}",
-            control_state::name(why.state),
-            why.reason
-        );
-    }
-    let q_target = joint.map(|js| {
-        JointRef {
-            q: js.q_ref_rad,
-            qd: js.qd_ref_rad_s,
-            qdd: js.qdd_ref_rad_s2,
-        }
-        .stopping_point_rad(dt_s)
-    });
-    if let Some(q) = q_target {
-        let sent = ports.command.publish_with(0, |c| {
-            c.q_target_rad = q;
-            c.qd_target_rad_s = [0.0; 6];
-            c.duration_s = dt_s;
-        });
-        if let Err(e) = sent {
-            tracing::error!("stop command not sent (the joint server's watchdog will brake): {e}");
-        }
-    }
-    let _ = ports.control.publish_with(0, |c| {
-        *c = ControlStatus {
-            header: c.header,
-            step,
-            state: why.state,
-            rms_px: why.rms_px,
-            q_target_rad: q_target.unwrap_or([f64::NAN; 6]),
-            ..ControlStatus::default()
-        };
-        write_text(&mut c.reason, &why.reason);
-    });
-    i32::from(why.state != control_state::CONVERGED)
 }
