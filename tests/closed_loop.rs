@@ -75,7 +75,18 @@ fn assert_converged_safely(run: &Run) {
     assert!(s.max_joint_limit_ratio.is_some_and(|r| r <= 1.0));
     assert!(s.max_velocity_limit_ratio.is_some_and(|r| r <= 1.0));
     assert_eq!(s.fov_exits, 0, "a feature left the frame");
-    assert!(run.dir.join("summary.json").is_file() && run.dir.join("reference.png").is_file());
+    for file in [
+        "summary.json",
+        "reference.png",
+        "index.html",
+        "camera_path.png",
+    ] {
+        assert!(
+            run.dir.join(file).is_file(),
+            "{file} missing in {}",
+            run.dir.display()
+        );
+    }
     // The summary was printed by run.sh itself.
     assert!(run.out.contains("converged"), "{}", run.out);
 }

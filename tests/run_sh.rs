@@ -37,6 +37,9 @@ fn demo_pipeline_plays_the_demo_records_it_and_exits_0() {
         "pipeline.toml",
         "record.cavsrec",
         "summary.json",
+        "index.html",
+        "joints.png",
+        "image_trajectories.png",
     ] {
         assert!(
             dir.join(file).is_file(),

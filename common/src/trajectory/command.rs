@@ -10,78 +10,161 @@
 //! overshoot instead (the minimum-jerk velocity transition).
 
 use super::{JointRef, Quintic};
+use crate::config::RobotConfig;
 use crate::msg::JOINTS;
 
-/// Largest share of a velocity or acceleration limit a command may use:
-/// headroom for the QP solver's feasibility tolerance (about 1e-6 relative)
-/// and for the drives, whose MEASURED velocity overshoots the reference by a
-/// few percent in transients (3.4 % seen on the simulated conrod run).
+/// Default share of the velocity and acceleration limits a command may use:
+/// headroom for the QP solver's feasibility tolerance (about 1e-6
+/// relative), for the reference moving on between a controller's reading
+/// and the command's arrival, and for the drives, whose MEASURED velocity
+/// overshoots the reference by a few percent in transients (3.4 % seen on
+/// the simulated conrod run).
 pub const VELOCITY_HEADROOM: f64 = 0.95;
 
-/// Limits a command must respect.
+/// Halvings of the velocity change (or doublings of a stop's duration)
+/// tried to fit a segment into the limits.
+const SHAPING_TRIES: usize = 12;
+
+/// Limits a command must respect, and the share of them it may use.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CommandLimits {
     pub q_min_rad: [f64; JOINTS],
     pub q_max_rad: [f64; JOINTS],
     pub qd_max_rad_s: [f64; JOINTS],
     pub qdd_max_rad_s2: [f64; JOINTS],
+    /// Share of `qd_max_rad_s` usable, in (0, 1].
+    pub velocity_share: f64,
+    /// Share of `qdd_max_rad_s2` usable, in (0, 1].
+    pub accel_share: f64,
 }
 
-/// A segment for the joint server: target position and velocity at the end.
+impl CommandLimits {
+    /// The scenario robot's limits in force (velocity scale applied) with the
+    /// default [`VELOCITY_HEADROOM`].
+    pub fn of_robot(robot: &RobotConfig) -> Self {
+        CommandLimits {
+            q_min_rad: robot.q_min_rad,
+            q_max_rad: robot.q_max_rad,
+            qd_max_rad_s: robot.scaled_qd_max_rad_s(),
+            qdd_max_rad_s2: robot.qdd_max_rad_s2,
+            velocity_share: VELOCITY_HEADROOM,
+            accel_share: VELOCITY_HEADROOM,
+        }
+    }
+}
+
+/// A segment for the joint server.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct VelocityCommand {
+pub struct SegmentCommand {
     pub q_target_rad: [f64; JOINTS],
     pub qd_target_rad_s: [f64; JOINTS],
-    /// Share of the planned velocity kept (1 = as planned, 0 = stop).
-    pub scale: f64,
+    /// Segment duration, s (a stop may need longer than asked).
+    pub duration_s: f64,
+    /// Share of the planned velocity change from the reference's velocity
+    /// kept (1 = as planned, 0 = a stop).
+    pub change_scale: f64,
+    /// The segment's quintic fits the limits (false only when not even the
+    /// longest stop tried does).
+    pub fits: bool,
+}
+
+/// The blend's end point: q + T (qd + v1) / 2 + qdd T^2 / 12.
+pub fn blend_target_rad(current: &JointRef, v1: &[f64; JOINTS], duration_s: f64) -> [f64; JOINTS] {
+    let t = duration_s;
+    core::array::from_fn(|j| {
+        current.q[j] + t * (current.qd[j] + v1[j]) / 2.0 + current.qdd[j] * t * t / 12.0
+    })
 }
 
 /// The segment from `current` that reaches velocity `v_planned` after
-/// `duration_s` without overshooting any limit, scaling the planned velocity
-/// down uniformly (by 20 % per try, 20 tries, then a stop) if the blend would
-/// exceed a velocity, acceleration or joint limit. `None` only for
-/// non-finite input or a non-positive duration.
+/// `duration_s` within the limits. The planned velocity is first scaled
+/// uniformly into the usable velocity limits (direction kept); if the blend
+/// still exceeds a velocity, acceleration or joint limit, the change from the
+/// reference's velocity is halved until it fits (a convex combination, so it
+/// stays inside the velocity limits), and failing that the arm is stopped
+/// ([`stop_command`]). `None` only for non-finite input or a non-positive
+/// duration.
 pub fn velocity_command(
     current: &JointRef,
     v_planned_rad_s: &[f64; JOINTS],
     duration_s: f64,
     limits: &CommandLimits,
-) -> Option<VelocityCommand> {
-    if duration_s.is_nan()
-        || duration_s <= 0.0
-        || !current.is_finite()
-        || !v_planned_rad_s.iter().all(|v| v.is_finite())
-    {
+) -> Option<SegmentCommand> {
+    if duration_s.is_nan() || duration_s <= 0.0 || !current.is_finite() {
         return None;
     }
-    let headroom = (0..JOINTS)
-        .map(|j| v_planned_rad_s[j].abs() / (VELOCITY_HEADROOM * limits.qd_max_rad_s[j]))
+    if !v_planned_rad_s.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let over = (0..JOINTS)
+        .map(|j| v_planned_rad_s[j].abs() / (limits.velocity_share * limits.qd_max_rad_s[j]))
         .fold(1.0_f64, f64::max);
-    let mut scale = 1.0 / headroom;
-    for _ in 0..20 {
-        let v1: [f64; JOINTS] = core::array::from_fn(|j| scale * v_planned_rad_s[j]);
-        let t = duration_s;
-        let q1: [f64; JOINTS] = core::array::from_fn(|j| {
-            current.q[j] + t * (current.qd[j] + v1[j]) / 2.0 + current.qdd[j] * t * t / 12.0
-        });
-        if within_limits(current, &q1, &v1, t, limits) {
-            return Some(VelocityCommand {
+    let v_des: [f64; JOINTS] = core::array::from_fn(|j| v_planned_rad_s[j] / over);
+    let mut scale = 1.0;
+    for _ in 0..SHAPING_TRIES {
+        let v1: [f64; JOINTS] =
+            core::array::from_fn(|j| current.qd[j] + scale * (v_des[j] - current.qd[j]));
+        let q1 = blend_target_rad(current, &v1, duration_s);
+        if fits(current, &q1, &v1, duration_s, limits) {
+            return Some(SegmentCommand {
                 q_target_rad: q1,
                 qd_target_rad_s: v1,
-                scale,
+                duration_s,
+                change_scale: scale,
+                fits: true,
             });
         }
-        scale *= 0.8;
+        scale *= 0.5;
     }
-    // A stop from the current state: never faster than now.
-    Some(VelocityCommand {
-        q_target_rad: current.stopping_point_rad(duration_s),
-        qd_target_rad_s: [0.0; JOINTS],
-        scale: 0.0,
-    })
+    stop_command(current, duration_s, limits)
 }
 
-fn within_limits(
+/// A stop from `current`: at rest after at least `duration_s`, lengthened
+/// (from the time the usable acceleration needs, then doubling) until the
+/// quintic fits the limits. At rest this is "stay where you are".
+pub fn stop_command(
+    current: &JointRef,
+    duration_s: f64,
+    limits: &CommandLimits,
+) -> Option<SegmentCommand> {
+    if duration_s.is_nan() || duration_s <= 0.0 || !current.is_finite() {
+        return None;
+    }
+    // The blend's peak acceleration is 1.5 |dv| / T from zero acceleration.
+    let mut t = (0..JOINTS)
+        .map(|j| 1.5 * current.qd[j].abs() / (limits.accel_share * limits.qdd_max_rad_s2[j]))
+        .filter(|t| t.is_finite())
+        .fold(duration_s, f64::max);
+    let rest = [0.0; JOINTS];
+    let first_t = t;
+    for _ in 0..SHAPING_TRIES {
+        let q1 = blend_target_rad(current, &rest, t);
+        if fits(current, &q1, &rest, t, limits) {
+            return Some(stop_at(q1, t, true));
+        }
+        t *= 2.0;
+    }
+    // Nothing fits (e.g. a joint limit too close): the gentlest stop anyway;
+    // the joint server rejects it if it must and brakes on its own.
+    Some(stop_at(
+        blend_target_rad(current, &rest, first_t),
+        first_t,
+        false,
+    ))
+}
+
+fn stop_at(q_target_rad: [f64; JOINTS], duration_s: f64, fits: bool) -> SegmentCommand {
+    SegmentCommand {
+        q_target_rad,
+        qd_target_rad_s: [0.0; JOINTS],
+        duration_s,
+        change_scale: 0.0,
+        fits,
+    }
+}
+
+/// The joint server's own check (DESIGN §9) with the usable shares.
+fn fits(
     current: &JointRef,
     q1: &[f64; JOINTS],
     v1: &[f64; JOINTS],
@@ -92,11 +175,14 @@ fn within_limits(
         return false;
     };
     let e = segment.extrema();
+    // A reference already beyond the usable share (but inside the hard
+    // limit) may stay where it is, never go further.
+    let usable = |share: f64, limit: f64, now: f64| (share * limit).max(now.abs().min(limit));
     (0..JOINTS).all(|j| {
         e.q_min_rad[j] >= l.q_min_rad[j]
             && e.q_max_rad[j] <= l.q_max_rad[j]
-            && e.qd_abs_max_rad_s[j] <= VELOCITY_HEADROOM * l.qd_max_rad_s[j]
-            && e.qdd_abs_max_rad_s2[j] <= VELOCITY_HEADROOM * l.qdd_max_rad_s2[j]
+            && e.qd_abs_max_rad_s[j] <= usable(l.velocity_share, l.qd_max_rad_s[j], current.qd[j])
+            && e.qdd_abs_max_rad_s2[j] <= usable(l.accel_share, l.qdd_max_rad_s2[j], current.qdd[j])
     })
 }
 
@@ -110,10 +196,12 @@ mod tests {
             q_max_rad: [3.0; JOINTS],
             qd_max_rad_s: [0.157; JOINTS],
             qdd_max_rad_s2: [5.0; JOINTS],
+            velocity_share: VELOCITY_HEADROOM,
+            accel_share: VELOCITY_HEADROOM,
         }
     }
 
-    fn peak(current: &JointRef, c: &VelocityCommand, t: f64) -> super::super::Extrema {
+    fn peak(current: &JointRef, c: &SegmentCommand, t: f64) -> super::super::Extrema {
         Quintic::new(current, &c.q_target_rad, &c.qd_target_rad_s, t)
             .expect("segment")
             .extrema()
@@ -134,7 +222,7 @@ mod tests {
         }
         // Uniform scaling keeps the direction.
         assert!((c.qd_target_rad_s[2] / c.qd_target_rad_s[0] - 0.05 / 0.157).abs() < 1e-12);
-        assert!(c.scale > 0.9, "scale {}", c.scale);
+        assert_eq!(c.change_scale, 1.0);
     }
 
     #[test]
@@ -151,13 +239,11 @@ mod tests {
         let e = peak(&current, &c, 0.1);
         let limit = VELOCITY_HEADROOM * 2.5 + 1e-12;
         assert!(e.qdd_abs_max_rad_s2.iter().all(|a| *a <= limit), "{e:?}");
-        assert!(c.scale < 0.2, "the reversal is cut short: {}", c.scale);
+        // The reversal is cut short: half the change, from 0.15 to about 0 rad/s.
+        assert_eq!(c.change_scale, 0.5);
+        assert!(c.qd_target_rad_s.iter().all(|v| v.abs() < 0.01), "{c:?}");
         let gentle = velocity_command(&current, &[0.1; JOINTS], 0.1, &tight).expect("command");
-        assert!(
-            gentle.scale > 0.99,
-            "a gentle change is kept: {}",
-            gentle.scale
-        );
+        assert_eq!(gentle.change_scale, 1.0, "a gentle change is kept");
     }
 
     #[test]
@@ -168,9 +254,43 @@ mod tests {
             qdd: [0.0; JOINTS],
         };
         let c = velocity_command(&current, &[0.157; JOINTS], 0.1, &limits()).expect("command");
-        let e = peak(&current, &c, 0.1);
+        let e = peak(&current, &c, c.duration_s);
         assert!(e.q_max_rad.iter().all(|q| *q <= 3.0), "{e:?}");
         assert!(velocity_command(&current, &[f64::NAN; JOINTS], 0.1, &limits()).is_none());
         assert!(velocity_command(&current, &[0.0; JOINTS], 0.0, &limits()).is_none());
+    }
+}
+
+#[cfg(test)]
+mod stop_tests {
+    use super::*;
+
+    #[test]
+    fn a_fast_stop_takes_longer_than_asked_to_respect_the_acceleration_limit() {
+        let limits = CommandLimits {
+            q_min_rad: [-3.0; JOINTS],
+            q_max_rad: [3.0; JOINTS],
+            qd_max_rad_s: [1.0; JOINTS],
+            qdd_max_rad_s2: [1.0; JOINTS],
+            velocity_share: 1.0,
+            accel_share: 1.0,
+        };
+        let moving = JointRef {
+            q: [0.0; JOINTS],
+            qd: [0.8; JOINTS],
+            qdd: [0.0; JOINTS],
+        };
+        let c = stop_command(&moving, 0.1, &limits).expect("stop");
+        assert!(c.fits && c.duration_s >= 1.2 - 1e-12, "{c:?}");
+        let e = Quintic::new(&moving, &c.q_target_rad, &c.qd_target_rad_s, c.duration_s)
+            .expect("segment")
+            .extrema();
+        assert!(
+            e.qdd_abs_max_rad_s2.iter().all(|a| *a <= 1.0 + 1e-12),
+            "{e:?}"
+        );
+        let at_rest = JointRef::at_rest([0.5; JOINTS]);
+        let c = stop_command(&at_rest, 0.1, &limits).expect("stop");
+        assert_eq!((c.q_target_rad, c.duration_s), ([0.5; JOINTS], 0.1));
     }
 }

@@ -14,7 +14,10 @@
 mod command;
 pub mod poly;
 
-pub use command::{CommandLimits, VELOCITY_HEADROOM, VelocityCommand, velocity_command};
+pub use command::{
+    CommandLimits, SegmentCommand, VELOCITY_HEADROOM, blend_target_rad, stop_command,
+    velocity_command,
+};
 
 use crate::msg::JOINTS;
 use poly::Poly;

@@ -39,25 +39,14 @@
 //! the joint server (which starts a quintic from its current reference and
 //! rejects segments exceeding the velocity or acceleration limits, DESIGN §8,
 //! §9), a command is shaped as a segment from that reference rather than
-//! sent as a raw velocity: [`shape_segment`] bounds the velocity change per
-//! period (uniformly, so it may bend the direction while it binds) and
-//! [`stop_segment`] brakes within the acceleration limits.
+//! sent as a raw velocity: `common::trajectory::velocity_command` bounds the
+//! velocity change per period (uniformly, so it may bend the direction while
+//! it binds) and `stop_command` brakes within the acceleration limits.
 
 use common::camera::{CameraIntrinsics, MIN_DEPTH_M, interaction_matrix};
 use common::robot::{ArmModel, JointVector, dls_inverse, dls_inverse_dyn};
-use common::trajectory::{JointRef, Quintic};
+use common::trajectory::{CommandLimits, JointRef, velocity_command};
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Vector6};
-
-/// Peak |acceleration| of the joint server's quintic from (q0, v0, 0) to
-/// (q0 + (v0 + v1) T / 2, v1, 0) over T is this times |v1 - v0| / T (the
-/// blend P(s) = s^3 - s^4 / 2 has P'' at most 1.5, and a monotone P').
-pub const QUINTIC_PEAK_ACCEL_FACTOR: f64 = 1.5;
-/// A shaped segment may use this much of the hard velocity and acceleration
-/// limits: the reference moves on between our reading and the command's arrival.
-pub const SEGMENT_LIMIT_SHARE: f64 = 0.98;
-/// Halvings of the velocity change (or doublings of a stop) tried to fit a
-/// segment into the limits.
-const SHAPING_HALVINGS: usize = 8;
 
 /// What the law believes: kinematics, camera mounting, intrinsics, object.
 #[derive(Debug, Clone)]
@@ -84,12 +73,11 @@ pub struct IbvsGains {
     pub min_features: usize,
     /// Velocity limits in force (Table 6.3 x scenario scale), rad/s.
     pub qd_max_rad_s: JointVector,
-    /// Acceleration limits of the joint server, rad/s^2.
-    pub qdd_max_rad_s2: JointVector,
     /// Fraction of `qd_max_rad_s` commanded at most, in (0, 1].
     pub velocity_fraction: f64,
-    /// Fraction of `qdd_max_rad_s2` a segment may use at most, in (0, 1].
-    pub accel_fraction: f64,
+    /// What a segment may use (joint, velocity and acceleration limits and
+    /// shares): the joint server rejects anything beyond its hard limits.
+    pub segment_limits: CommandLimits,
 }
 
 /// One control step's inputs.
@@ -120,7 +108,7 @@ pub struct StepOutput {
     pub qd_law_rad_s: JointVector,
     /// Commanded qd (velocity-scaled, change-limited), rad/s.
     pub qd_rad_s: JointVector,
-    /// Commanded segment end, rad ([`segment_target_rad`]).
+    /// Commanded segment end, rad (`common::trajectory::blend_target_rad`).
     pub q_target_rad: JointVector,
     /// The command's quintic fits the velocity and acceleration limits
     /// (false only if even holding the reference velocity does not).
@@ -242,110 +230,6 @@ pub fn scale_to_limits(qd: &JointVector, limit: &JointVector) -> (JointVector, f
     (qd.map(|v| v * s), s)
 }
 
-/// qd_ref + s (qd - qd_ref) with one factor s in (0, 1] so that no joint's
-/// velocity changes by more than `max_change_j` in one segment; returns
-/// (velocity, s). A convex combination: inside the velocity limits if both
-/// ends are.
-pub fn limit_velocity_change(
-    qd_ref: &JointVector,
-    qd: &JointVector,
-    max_change: &JointVector,
-) -> (JointVector, f64) {
-    let change: JointVector = std::array::from_fn(|j| qd[j] - qd_ref[j]);
-    let (change, s) = scale_to_limits(&change, max_change);
-    (std::array::from_fn(|j| qd_ref[j] + change[j]), s)
-}
-
-/// Largest velocity change per segment of duration `dt_s` that keeps the
-/// joint server's quintic within `fraction` of the acceleration limits.
-pub fn max_velocity_change(qdd_max: &JointVector, fraction: f64, dt_s: f64) -> JointVector {
-    qdd_max.map(|a| fraction * a * dt_s / QUINTIC_PEAK_ACCEL_FACTOR)
-}
-
-/// Segment end for a command qd from the reference (q_r, qd_r, qdd_r):
-/// q_r + (qd_r + qd) dt / 2 + qdd_r dt^2 / 12, the displacement of the cubic
-/// Hermite velocity blend from (qd_r, qdd_r) to (qd, 0). The joint server's
-/// quintic to it IS that blend: no velocity overshoot, peak acceleration
-/// 1.5 |qd - qd_r| / dt from rest. In steady state (q_r = q_k, qd_r = qd,
-/// qdd_r = 0) this is q_k + qd dt; q_k + qd dt itself would overshoot the
-/// velocity by 51 % of each change and miss the reference's lead over q_k.
-pub fn segment_target_rad(reference: &JointRef, qd: &JointVector, dt_s: f64) -> JointVector {
-    std::array::from_fn(|j| {
-        let r = (reference.q[j], reference.qd[j], reference.qdd[j]);
-        r.0 + 0.5 * (r.1 + qd[j]) * dt_s + r.2 * dt_s * dt_s / 12.0
-    })
-}
-
-/// Whether the joint server's quintic from `reference` to (`target`, `qd`,
-/// 0) over `dt_s` stays within [`SEGMENT_LIMIT_SHARE`] of the velocity and
-/// acceleration limits (its own check, DESIGN §9; joint limits are not ours).
-pub fn segment_fits(
-    reference: &JointRef,
-    target: &JointVector,
-    qd: &JointVector,
-    dt_s: f64,
-    gains: &IbvsGains,
-) -> bool {
-    let Some(segment) = Quintic::new(reference, target, qd, dt_s) else {
-        return false;
-    };
-    let ext = segment.extrema();
-    (0..6).all(|j| {
-        ext.qd_abs_max_rad_s[j] <= SEGMENT_LIMIT_SHARE * gains.qd_max_rad_s[j]
-            && ext.qdd_abs_max_rad_s2[j] <= SEGMENT_LIMIT_SHARE * gains.qdd_max_rad_s2[j]
-    })
-}
-
-/// The command for a desired qd: the velocity change from the reference is
-/// bounded ([`max_velocity_change`]) and, if the resulting quintic still
-/// does not fit ([`segment_fits`]), halved until it does. Returns (q_target,
-/// qd, change scale, fits).
-pub fn shape_segment(
-    reference: &JointRef,
-    qd_desired: &JointVector,
-    gains: &IbvsGains,
-    dt_s: f64,
-) -> (JointVector, JointVector, f64, bool) {
-    let max_change = max_velocity_change(&gains.qdd_max_rad_s2, gains.accel_fraction, dt_s);
-    let (mut qd, mut scale) = limit_velocity_change(&reference.qd, qd_desired, &max_change);
-    for _ in 0..SHAPING_HALVINGS {
-        let target = segment_target_rad(reference, &qd, dt_s);
-        if segment_fits(reference, &target, &qd, dt_s, gains) {
-            return (target, qd, scale, true);
-        }
-        scale *= 0.5;
-        qd = std::array::from_fn(|j| reference.qd[j] + 0.5 * (qd[j] - reference.qd[j]));
-    }
-    let qd = reference.qd;
-    let target = segment_target_rad(reference, &qd, dt_s);
-    let fits = segment_fits(reference, &target, &qd, dt_s, gains);
-    (target, qd, 0.0, fits)
-}
-
-/// A stop from the reference: (q_target, duration) reaching rest. At rest
-/// this is (q_r, dt) (stop in place); while moving it is the blend of
-/// [`segment_target_rad`] to qd = 0, lengthened beyond dt to stay within
-/// `accel_fraction` of the acceleration limits (doubled further if its
-/// quintic still does not fit).
-pub fn stop_segment(reference: &JointRef, gains: &IbvsGains, dt_s: f64) -> (JointVector, f64) {
-    let mut duration_s = reference
-        .qd
-        .iter()
-        .zip(&gains.qdd_max_rad_s2)
-        .map(|(v, a)| QUINTIC_PEAK_ACCEL_FACTOR * v.abs() / (gains.accel_fraction * a))
-        .filter(|t| t.is_finite())
-        .fold(dt_s, f64::max);
-    let rest = [0.0; 6];
-    for _ in 0..SHAPING_HALVINGS {
-        let target = segment_target_rad(reference, &rest, duration_s);
-        if segment_fits(reference, &target, &rest, duration_s, gains) {
-            break;
-        }
-        duration_s *= 2.0;
-    }
-    (segment_target_rad(reference, &rest, duration_s), duration_s)
-}
-
 /// One IBVS step: depths, eq. 3.21 through both DLS inverses, velocity
 /// scaling and the segment shaping.
 pub fn step(
@@ -363,8 +247,19 @@ pub fn step(
     let qd_law = joint_velocity(model, &inputs.q_rad, &twist, gains)?;
     let limit = gains.qd_max_rad_s.map(|v| v * gains.velocity_fraction);
     let (qd_scaled, velocity_scale) = scale_to_limits(&qd_law, &limit);
-    let (q_target_rad, qd, change_scale, segment_feasible) =
-        shape_segment(&inputs.reference, &qd_scaled, gains, inputs.dt_s);
+    let segment = velocity_command(
+        &inputs.reference,
+        &qd_scaled,
+        inputs.dt_s,
+        &gains.segment_limits,
+    )
+    .ok_or(IbvsError::NotFinite)?;
+    let (q_target_rad, qd, change_scale, segment_feasible) = (
+        segment.q_target_rad,
+        segment.qd_target_rad_s,
+        segment.change_scale,
+        segment.fits,
+    );
     if !(qd.iter().chain(&q_target_rad).all(|v| v.is_finite())) {
         return Err(IbvsError::NotFinite);
     }

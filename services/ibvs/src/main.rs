@@ -19,6 +19,7 @@ use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::{CONFIG_ERROR_EXIT_CODE, Scenario};
 use common::msg::MAX_FEATURES;
 use common::reference::{REFERENCE_FEATURES_FILE, ReferenceFeatures};
+use common::trajectory::CommandLimits;
 use ibvs::{IbvsGains, IbvsModel};
 use nalgebra::Point3;
 
@@ -166,9 +167,11 @@ fn main() {
         dls_eps: model_cfg.dls.eps,
         min_features: args.min_features,
         qd_max_rad_s: scenario.robot.scaled_qd_max_rad_s(),
-        qdd_max_rad_s2: scenario.robot.qdd_max_rad_s2,
         velocity_fraction: args.velocity_fraction,
-        accel_fraction: args.accel_fraction,
+        segment_limits: CommandLimits {
+            accel_share: args.accel_fraction,
+            ..CommandLimits::of_robot(&scenario.robot)
+        },
     };
     let config = RunnerConfig {
         dt_s: args.dt_s,

@@ -9,7 +9,8 @@ use common::msg::{
     control_state, process_state, write_text,
 };
 use common::timing::{now_ns, sleep_until_ns};
-use ibvs::{FinishDetector, IbvsGains, IbvsModel, StepInputs, StepOutput, stop_segment};
+use common::trajectory::stop_command;
+use ibvs::{FinishDetector, IbvsGains, IbvsModel, StepInputs, StepOutput};
 use nalgebra::Isometry3;
 
 use crate::inputs::{RejectionLog, reference_of, usable_pixels};
@@ -330,8 +331,14 @@ impl Runner {
         }
         let mut q_target = [f64::NAN; 6];
         if let Some((js, _)) = self.joint {
-            let (target, duration_s) =
-                stop_segment(&reference_of(&js), &self.gains, self.config.dt_s);
+            let stop = stop_command(
+                &reference_of(&js),
+                self.config.dt_s,
+                &self.gains.segment_limits,
+            );
+            let (target, duration_s) = stop.map_or((js.q_ref_rad, self.config.dt_s), |c| {
+                (c.q_target_rad, c.duration_s)
+            });
             q_target = target;
             let origin_ns = self.frame.as_ref().map_or(0, |f| f.origin_ns);
             match self.commands.publish_with(origin_ns, |c| {

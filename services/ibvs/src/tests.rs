@@ -38,9 +38,15 @@ fn gains() -> IbvsGains {
         dls_eps: 0.04,
         min_features: 4,
         qd_max_rad_s: [3.14, 3.14, 3.14, 2.99, 3.02, 2.99].map(|v| v * 0.05),
-        qdd_max_rad_s2: [5.0, 5.0, 5.0, 8.0, 8.0, 8.0],
         velocity_fraction: 0.9,
-        accel_fraction: 0.5,
+        segment_limits: CommandLimits {
+            q_min_rad: [-2.9845, 0.0, -3.5605, -3.1416, -1.8151, -3.1416],
+            q_max_rad: [2.9845, 3.1416, 0.4189, 3.1416, 1.8151, 3.1416],
+            qd_max_rad_s: [3.14, 3.14, 3.14, 2.99, 3.02, 2.99].map(|v| v * 0.05),
+            qdd_max_rad_s2: [5.0, 5.0, 5.0, 8.0, 8.0, 8.0],
+            velocity_share: 0.98,
+            accel_share: 0.5,
+        },
     }
 }
 
@@ -201,7 +207,10 @@ fn closed_loop(
         for j in 0..6 {
             let (v, a) = (ext.qd_abs_max_rad_s[j], ext.qdd_abs_max_rad_s2[j]);
             assert!(v <= g.qd_max_rad_s[j], "step {k} joint {j}: {v} rad/s");
-            assert!(a <= g.qdd_max_rad_s2[j], "step {k} joint {j}: {a} rad/s^2");
+            assert!(
+                a <= g.segment_limits.qdd_max_rad_s2[j],
+                "step {k} joint {j}: {a} rad/s^2"
+            );
         }
         q_previous = q;
     }
@@ -252,49 +261,6 @@ fn velocity_scaling_bounds_every_joint_and_keeps_the_direction() {
         // One joint is at its limit unless none had to be scaled.
         let at_limit = (0..6).any(|j| (out[j].abs() - limit[j]).abs() < 1e-12);
         assert!(s == 1.0 || at_limit);
-    }
-}
-
-#[test]
-fn velocity_change_limit_and_stop_stay_within_the_acceleration_limits() {
-    let g = gains();
-    // At 30 Hz one period cannot take the arm from rest to full speed.
-    let dt_s = 1.0 / 30.0;
-    let max_change = max_velocity_change(&g.qdd_max_rad_s2, g.accel_fraction, dt_s);
-    let from = [0.0; 6];
-    let to = g.qd_max_rad_s.map(|v| 0.9 * v);
-    let (qd, s) = limit_velocity_change(&from, &to, &max_change);
-    assert!(s < 1.0);
-    let q = Q_GOAL;
-    let target = segment_target_rad(&JointRef::at_rest(q), &qd, dt_s);
-    let seg = Quintic::new(&JointRef::at_rest(q), &target, &qd, dt_s).expect("finite");
-    let ext = seg.extrema();
-    for (j, v) in qd.iter().enumerate() {
-        assert!((v - s * to[j]).abs() < 1e-15);
-        // Monotone blend: no velocity overshoot.
-        assert!(ext.qd_abs_max_rad_s[j] <= v.abs() + 1e-12);
-        assert!(ext.qdd_abs_max_rad_s2[j] <= g.accel_fraction * g.qdd_max_rad_s2[j] + 1e-9);
-    }
-    // At rest a stop is (q_k, dt); at full speed it takes longer but stays
-    // inside the acceleration limits and ends at rest.
-    assert_eq!(stop_segment(&JointRef::at_rest(q), &g, DT_S), (q, DT_S));
-    let moving = g.qd_max_rad_s.map(|v| -v);
-    let g = IbvsGains {
-        accel_fraction: 0.2,
-        ..g
-    };
-    let start = JointRef {
-        q,
-        qd: moving,
-        qdd: [0.0; 6],
-    };
-    let (target, duration) = stop_segment(&start, &g, DT_S);
-    assert!(duration > DT_S);
-    let seg = Quintic::new(&start, &target, &[0.0; 6], duration).expect("finite");
-    let ext = seg.extrema();
-    for j in 0..6 {
-        assert!(ext.qdd_abs_max_rad_s2[j] <= g.accel_fraction * g.qdd_max_rad_s2[j] + 1e-9);
-        assert!(ext.qd_abs_max_rad_s[j] <= g.qd_max_rad_s[j] + 1e-12);
     }
 }
 

@@ -219,6 +219,7 @@ fn main() {
         );
     }
     summarize(&run_dir);
+    report(&bin_dir, &run_dir);
     let code = match &outcome {
         Outcome::Completed => {
             println!("run completed");
@@ -279,6 +280,24 @@ fn copy_or_die(from: &Path, to: &Path) {
             "launcher",
             format!("cannot copy {} to {}: {e}", from.display(), to.display()),
         );
+    }
+}
+
+/// Plots and `index.html` from the record (the `report` binary); a failing
+/// report is said, but does not fail the run.
+fn report(bin_dir: &Path, run_dir: &Path) {
+    if !run_dir.join(common::record::RECORD_FILE).is_file() {
+        return;
+    }
+    let binary = bin_dir.join("report");
+    match std::process::Command::new(&binary)
+        .arg("--quiet")
+        .arg(run_dir)
+        .status()
+    {
+        Ok(s) if s.success() => println!("report:  {}", run_dir.join("index.html").display()),
+        Ok(s) => eprintln!("run.sh: {} exited with {s}", binary.display()),
+        Err(e) => eprintln!("run.sh: cannot run {}: {e}", binary.display()),
     }
 }
 

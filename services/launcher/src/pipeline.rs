@@ -282,11 +282,11 @@ mod tests {
     fn replacing_an_unknown_process_is_an_error() {
         let mut p = pipeline();
         assert!(p.customise(&[("nope".into(), "x".into())], &[]).is_err());
-        p.customise(&[("jog".into(), "/bin/true".into())], &[])
-            .expect("jog exists");
-        let jog = p.processes.iter().find(|p| p.name == "jog").expect("jog");
+        p.customise(&[("mpc".into(), "/bin/true".into())], &[])
+            .expect("mpc exists");
+        let mpc = p.processes.iter().find(|p| p.name == "mpc").expect("mpc");
         assert_eq!(
-            jog.executable(Path::new("/bin")),
+            mpc.executable(Path::new("/bin")),
             PathBuf::from("/bin/true")
         );
         assert!(parse_replacement("a=b").is_ok() && parse_replacement("ab").is_err());

@@ -121,12 +121,7 @@ fn main() {
         dcc_timeout: std::time::Duration::from_secs_f64(args.dcc_timeout_ms * 1e-3),
         budget_fraction: args.budget_fraction,
         stall_window_s: args.stall_timeout_s,
-        limits: common::trajectory::CommandLimits {
-            q_min_rad: scenario.robot.q_min_rad,
-            q_max_rad: scenario.robot.q_max_rad,
-            qd_max_rad_s: scenario.robot.scaled_qd_max_rad_s(),
-            qdd_max_rad_s2: scenario.robot.qdd_max_rad_s2,
-        },
+        limits: common::trajectory::CommandLimits::of_robot(&scenario.robot),
     };
     let code = run::run(controller, &settings).unwrap_or_else(|e| fail(&e));
     std::process::exit(code);

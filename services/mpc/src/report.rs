@@ -2,7 +2,7 @@
 //! and the final stop command with its reason.
 
 use common::msg::{ControlStatus, JointState, active_constraint, control_state, write_text};
-use common::trajectory::JointRef;
+use common::trajectory::{CommandLimits, JointRef, stop_command};
 
 use crate::checked::{Planned, Stop};
 use crate::run::Ports;
@@ -50,7 +50,14 @@ pub fn fill_status(
 
 /// Commands the arm to its stopping point at rest, reports why, and returns
 /// the exit code (0 only for convergence).
-pub fn stop(ports: &Ports, joint: Option<&JointState>, dt_s: f64, step: u64, why: Stop) -> i32 {
+pub fn stop(
+    ports: &Ports,
+    limits: &CommandLimits,
+    joint: Option<&JointState>,
+    dt_s: f64,
+    step: u64,
+    why: Stop,
+) -> i32 {
     if why.state == control_state::CONVERGED {
         tracing::info!("stopping: {}", why.reason);
     } else {
@@ -60,24 +67,25 @@ pub fn stop(ports: &Ports, joint: Option<&JointState>, dt_s: f64, step: u64, why
             why.reason
         );
     }
-    let q_target = joint.map(|js| {
-        JointRef {
+    let command = joint.and_then(|js| {
+        let current = JointRef {
             q: js.q_ref_rad,
             qd: js.qd_ref_rad_s,
             qdd: js.qdd_ref_rad_s2,
-        }
-        .stopping_point_rad(dt_s)
+        };
+        stop_command(&current, dt_s, limits)
     });
-    if let Some(q) = q_target {
+    if let Some(cmd) = &command {
         let sent = ports.command.publish_with(0, |c| {
-            c.q_target_rad = q;
+            c.q_target_rad = cmd.q_target_rad;
             c.qd_target_rad_s = [0.0; 6];
-            c.duration_s = dt_s;
+            c.duration_s = cmd.duration_s;
         });
         if let Err(e) = sent {
             tracing::error!("stop command not sent (the joint server's watchdog will brake): {e}");
         }
     }
+    let q_target = command.map(|c| c.q_target_rad);
     let _ = ports.control.publish_with(0, |c| {
         *c = ControlStatus {
             header: c.header,

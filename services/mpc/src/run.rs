@@ -135,6 +135,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
                 );
                 return Ok(stop(
                     &ports,
+                    &s.limits,
                     joint.as_ref(),
                     dt_s,
                     step_k,
@@ -175,7 +176,14 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             Ok(p) => p,
             Err(why) => {
                 let rms = mpc::rms_px(measured_px, &s.desired_px).unwrap_or(f64::NAN);
-                return Ok(stop(&ports, Some(&js), dt_s, step_k, why.at_rms(rms)));
+                return Ok(stop(
+                    &ports,
+                    &s.limits,
+                    Some(&js),
+                    dt_s,
+                    step_k,
+                    why.at_rms(rms),
+                ));
             }
         };
         let out = &planned.output;
@@ -189,12 +197,12 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
         };
         let Some(command) = velocity_command(&current, &v, dt_s, &s.limits) else {
             let why = Stop::new(control_state::STOPPED_FAULT, "non-finite plan");
-            return Ok(stop(&ports, Some(&js), dt_s, step_k, why));
+            return Ok(stop(&ports, &s.limits, Some(&js), dt_s, step_k, why));
         };
         ports.command.publish_with(features.header.origin_ns, |c| {
             c.q_target_rad = command.q_target_rad;
             c.qd_target_rad_s = command.qd_target_rad_s;
-            c.duration_s = dt_s;
+            c.duration_s = command.duration_s;
         })?;
         let converged = finish.update(out.rms_px, elapsed_s);
         let state = if converged {
@@ -234,6 +242,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             );
             return Ok(stop(
                 &ports,
+                &s.limits,
                 Some(&js),
                 dt_s,
                 step_k,
@@ -248,6 +257,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             tracing::info!("converged: {why}");
             stop(
                 &ports,
+                &s.limits,
                 Some(&js),
                 dt_s,
                 step_k,
@@ -258,6 +268,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
     }
     stop(
         &ports,
+        &s.limits,
         joint.as_ref(),
         dt_s,
         step_k,

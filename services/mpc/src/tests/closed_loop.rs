@@ -1,9 +1,6 @@
 //! Closed loop on the kinematic plant, 6.5 setting.
 
-use std::time::Instant;
-
 use super::scenario::{Q0, config_6_5, estimated_b_t_o, model, run, true_b_t_o};
-use crate::{MpcController, StepInputs};
 use common::config::MpcConfig;
 
 fn summary(name: &str, r: &super::scenario::Run) {
@@ -130,54 +127,4 @@ fn stays_feasible_with_features_near_the_border() {
     let last = r.rms_px.last().copied().unwrap_or(f64::NAN);
     assert!(r.slack_steps < 30, "did not recover into the margin");
     assert!(last < 0.2 * r.rms_px[0], "no progress from the border");
-}
-
-#[test]
-fn step_time_np10_nc1_ten_features() {
-    for its in [1, 3] {
-        step_time(its);
-    }
-}
-
-fn step_time(sqp_max_iterations: u32) {
-    let m = model();
-    let desired = super::scenario::desired_px();
-    let cfg = MpcConfig {
-        sqp_max_iterations,
-        ..MpcConfig::default()
-    };
-    let mut ctrl = MpcController::new(&cfg, model(), super::scenario::qd_max(0.05)).expect("valid");
-    let mut q = Q0;
-    let mut times_us = Vec::new();
-    let mut iters = 0;
-    for _ in 0..60 {
-        let measured: Vec<_> = m
-            .features(&q, &true_b_t_o())
-            .expect("projects")
-            .into_iter()
-            .map(Some)
-            .collect();
-        let t = Instant::now();
-        let out = ctrl
-            .step(&StepInputs {
-                q_rad: q,
-                measured_px: &measured,
-                desired_px: &desired,
-                b_t_o: &estimated_b_t_o(),
-                extra_bounds: None,
-                deadline_passed: None,
-            })
-            .expect("step");
-        times_us.push(t.elapsed().as_secs_f64() * 1e6);
-        iters += out.iterations;
-        q = out.q_target_rad;
-    }
-    times_us.sort_by(f64::total_cmp);
-    println!(
-        "step time Np 10, Nc 1, 10 features, {} SQP its: median {:.0} us, max {:.0} us (mean its {:.1})",
-        cfg.sqp_max_iterations,
-        times_us[times_us.len() / 2],
-        times_us[times_us.len() - 1],
-        f64::from(iters) / 60.0
-    );
 }
