@@ -153,18 +153,36 @@ obstacles = [
 
 "#;
 
-#[test]
-fn a_blocked_route_reaches_the_goal_or_stops_with_a_reason_and_never_collides() {
-    let dir = scratch("cl-blocked-cfg");
-    let scenario = scenario_variant(
+fn blocked_scenario(tag: &str) -> PathBuf {
+    scenario_variant(
         "conrod.toml",
         &[(
             "[model.mpc]\n",
             &format!("{BLOCKED_OBSTACLES}[model.mpc]\n"),
         )],
-        &dir,
+        &scratch(tag),
         "conrod_blocked.toml",
+    )
+}
+
+/// The contrast the comparison is for: IBVS knows no obstacles and drives
+/// the wrist through the bar; the summary must say so from the TRUE clearance.
+#[test]
+fn ibvs_drives_through_the_blocking_bar_and_the_summary_reports_the_collision() {
+    let scenario = blocked_scenario("cl-blocked-ibvs-cfg");
+    let run = run_experiment("cl-blocked-ibvs", &scenario, &["--replace", "mpc=ibvs"]);
+    let s = &run.summary;
+    assert!(
+        s.collision,
+        "no collision reported: {:?}",
+        s.min_true_clearance_m
     );
+    assert_eq!(s.min_true_clearance_m, Some(0.0));
+}
+
+#[test]
+fn a_blocked_route_reaches_the_goal_or_stops_with_a_reason_and_never_collides() {
+    let scenario = blocked_scenario("cl-blocked-cfg");
     let run = run_experiment("cl-blocked", &scenario, &[]);
     let s = &run.summary;
     let clearance = s.min_true_clearance_m.expect("true clearance recorded");
