@@ -63,6 +63,20 @@ impl Summary {
             max: samples[samples.len() - 1],
         }
     }
+
+    /// The benchmarks' one-line report, e.g. `d(q): 5000 runs, median 19.9
+    /// us, p99 31.1 us, max 53.5 us`; `ns_per_unit` 1e3 for us, 1e6 for ms.
+    pub fn bench_line(&self, name: &str, ns_per_unit: f64, unit: &str, decimals: usize) -> String {
+        let v = |ns: u64| ns as f64 / ns_per_unit;
+        format!(
+            "{name}: {} runs, median {:.d$} {unit}, p99 {:.d$} {unit}, max {:.d$} {unit}",
+            self.count,
+            v(self.p50),
+            v(self.p99),
+            v(self.max),
+            d = decimals
+        )
+    }
 }
 
 /// What [`try_enable_realtime`] achieved; never required to run.
@@ -133,6 +147,10 @@ mod tests {
             (1000, 500, 990, 999, 1000)
         );
         assert_eq!(Summary::of(&mut []), Summary::default());
+        assert_eq!(
+            s.bench_line("x", 1e3, "us", 2),
+            "x: 1000 runs, median 0.50 us, p99 0.99 us, max 1.00 us"
+        );
     }
 
     #[test]

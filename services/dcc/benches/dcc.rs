@@ -20,15 +20,7 @@ const Q_START: [f64; 6] = [1.603, 1.337, -2.604, 0.016, -1.765, 0.499];
 const Q_GOAL: [f64; 6] = [1.560, 0.851, -2.752, -0.035, -1.453, -0.140];
 
 fn report(name: &str, samples_ns: &mut [u64]) {
-    let s = Summary::of(samples_ns);
-    let us = |ns: u64| ns as f64 / 1e3;
-    println!(
-        "{name}: {} runs, median {:.1} us, p99 {:.1} us, max {:.1} us",
-        s.count,
-        us(s.p50),
-        us(s.p99),
-        us(s.max)
-    );
+    println!("{}", Summary::of(samples_ns).bench_line(name, 1e3, "us", 1));
 }
 
 fn main() {

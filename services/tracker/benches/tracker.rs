@@ -84,15 +84,7 @@ fn frames(distance_m: f64) -> Vec<Vec<u8>> {
 }
 
 fn report(name: &str, samples_ns: &mut [u64]) {
-    let s = Summary::of(samples_ns);
-    let ms = |ns: u64| ns as f64 / 1e6;
-    println!(
-        "{name}: {} runs, median {:.3} ms, p99 {:.3} ms, max {:.3} ms",
-        s.count,
-        ms(s.p50),
-        ms(s.p99),
-        ms(s.max)
-    );
+    println!("{}", Summary::of(samples_ns).bench_line(name, 1e6, "ms", 3));
 }
 
 fn view(pixels: &[u8]) -> ImageView<'_> {
