@@ -1,2 +1,3 @@
+pub mod clearance;
 pub mod plant;
 pub mod render;

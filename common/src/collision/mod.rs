@@ -1,11 +1,13 @@
-//! Robot and obstacle geometry as parry3d shapes: the distance d(q) of
-//! eq. 6.43 and the per-joint radius bounds r_j (eq. 6.40).
+//! Robot and obstacle geometry: the distance d(q) of eq. 6.43 and the
+//! per-joint radius bounds r_j (eq. 6.40).
 //!
-//! Shared by the controller-side collision service (`dcc`, on the model's
-//! geometry) and the sim side (the joint server's TRUE clearance in
-//! `sim/truth`), so both measure distance the same way.
+//! The controller side (`dcc`, on the model's geometry) measures distance
+//! with [`distance`]: exact f64 segment/box and box/box, written here because
+//! parry3d's `query::distance` can overestimate between parallel box faces
+//! (README, "Collision distances"). The truth side (`sim::clearance`) measures
+//! the simulated world with independent code, so the two do not share a bug.
 
-mod convert;
+pub mod distance;
 mod model;
 mod radius;
 

@@ -1,32 +1,36 @@
-//! Robot parts and obstacles as parry3d shapes; the distance d(q) of eq. 6.43.
+//! Robot parts and obstacles; the distance d(q) of eq. 6.43.
 
 use crate::config::CollisionConfig;
 use crate::geometry::pose_from_spec;
 use crate::msg::Joints;
 use crate::robot::ArmModel;
 use nalgebra::{Isometry3, Point3, Vector3};
-use parry3d::math::Pose;
-use parry3d::query;
-use parry3d::shape::{Cuboid, Segment, Shape};
 
 use super::CollisionModelError as DccError;
-use super::convert::{point_to_vector, to_pose, to_vector};
+use super::distance::{box_box, segment_box};
 use super::radius::radius_bounds_m;
 
-/// Subtracted from every parry distance before it is used in eq. 6.43: parry
-/// works in f32 (about 1e-7 m at arm scale) and GJK stops at a tolerance.
+/// Subtracted from every distance before it is used in eq. 6.43. The
+/// distances are exact in f64 now (they were parry's f32 GJK when this was
+/// chosen); the millimetre stays as an allowance for the rounding of the
+/// kinematics and of the measured geometry, and is not spent on speed.
 pub const DISTANCE_TOLERANCE_M: f64 = 1e-3;
 
 /// Number of DH frames a part can be fixed in.
 const LINK_FRAMES: usize = 7;
 
-/// A robot part's core shape in its link frame. A capsule is its segment,
-/// queried as segment distance minus radius: parry's GJK on the rounded
-/// capsule overestimated distances by up to 4 mm here (tests).
-#[derive(Debug, Clone)]
+/// A robot part's core shape in the part frame `local`. A capsule is queried
+/// as its segment's distance minus the radius.
+#[derive(Debug, Clone, PartialEq)]
 pub enum PartShape {
-    Capsule(Segment),
-    Cuboid(Cuboid),
+    Capsule {
+        a_m: Point3<f64>,
+        b_m: Point3<f64>,
+        radius_m: f64,
+    },
+    Cuboid {
+        half_extents_m: Vector3<f64>,
+    },
 }
 
 /// A robot part fixed in DH frame `frame` at `local` (frame-to-part).
@@ -43,11 +47,14 @@ pub struct RobotPart {
 }
 
 impl RobotPart {
-    fn as_shape(&self) -> &dyn Shape {
-        match &self.shape {
-            PartShape::Capsule(c) => c,
-            PartShape::Cuboid(c) => c,
-        }
+    /// Radius of a sphere about the part frame's origin that holds the part.
+    fn bounding_radius_m(&self) -> f64 {
+        let far = self
+            .hull_points_m
+            .iter()
+            .map(|p| (self.local.inverse() * p).coords.norm())
+            .fold(0.0, f64::max);
+        far + self.sweep_radius_m
     }
 }
 
@@ -57,14 +64,13 @@ pub struct Obstacle {
     pub name: String,
     pub pose: Isometry3<f64>,
     pub half_extents_m: Vector3<f64>,
-    parry_pose: Pose,
-    cuboid: Cuboid,
+    inverse_pose: Isometry3<f64>,
 }
 
 /// The closest robot part / obstacle pair at one configuration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClearanceReport {
-    /// Parry distance, m; 0 when touching or penetrating (never negative).
+    /// Distance, m; 0 when touching or penetrating (never negative).
     pub distance_m: f64,
     pub part: String,
     pub obstacle: String,
@@ -78,6 +84,8 @@ pub struct CollisionModel {
     obstacles: Vec<Obstacle>,
     /// (part, obstacle) index pairs that are checked.
     pairs: Vec<(usize, usize)>,
+    /// Per part, `bounding_radius_m`: culls pairs that cannot be the closest.
+    part_bounds_m: Vec<f64>,
     radii_m: Joints,
     margin_m: f64,
     max_depth: u32,
@@ -136,12 +144,15 @@ fn build_parts(cfg: &CollisionConfig) -> Result<Vec<RobotPart>, DccError> {
                 name: c.name.clone(),
             });
         }
-        let shape = Segment::new(point_to_vector(&a), point_to_vector(&b));
         parts.push(RobotPart {
             name: c.name.clone(),
             frame: c.frame,
             local: Isometry3::identity(),
-            shape: PartShape::Capsule(shape),
+            shape: PartShape::Capsule {
+                a_m: a,
+                b_m: b,
+                radius_m: c.radius_m,
+            },
             hull_points_m: vec![a, b],
             sweep_radius_m: c.radius_m,
         });
@@ -155,7 +166,9 @@ fn build_parts(cfg: &CollisionConfig) -> Result<Vec<RobotPart>, DccError> {
             name: b.name.clone(),
             frame: b.frame,
             local,
-            shape: PartShape::Cuboid(Cuboid::new(to_vector(&half))),
+            shape: PartShape::Cuboid {
+                half_extents_m: half,
+            },
             hull_points_m: box_corners(&local, &half),
             sweep_radius_m: 0.0,
         });
@@ -194,15 +207,16 @@ impl CollisionModel {
             obstacles.push(Obstacle {
                 name: o.name.clone(),
                 pose,
-                parry_pose: to_pose(&pose),
+                inverse_pose: pose.inverse(),
                 half_extents_m,
-                cuboid: Cuboid::new(to_vector(&half_extents_m)),
             });
         }
         let radii_m = radius_bounds_m(&arm, &parts);
+        let part_bounds_m = parts.iter().map(RobotPart::bounding_radius_m).collect();
         Ok(CollisionModel {
             arm,
             parts,
+            part_bounds_m,
             obstacles,
             pairs,
             radii_m,
@@ -249,13 +263,19 @@ impl CollisionModel {
         self.refine_steps
     }
 
+    /// The (part, obstacle) index pairs d(q) checks: every pair but the
+    /// obstacles' `excluded_parts`.
+    pub fn checked_pairs(&self) -> &[(usize, usize)] {
+        &self.pairs
+    }
+
     /// The arm whose kinematics place the parts.
     pub fn arm(&self) -> &ArmModel {
         &self.arm
     }
 
-    /// d(q): minimum distance between any checked robot part and obstacle, m.
-    /// Zero when touching or penetrating (parry's distance, never negative);
+    /// d(q): minimum distance between any checked robot part and obstacle, m
+    /// (exact: see the `distance` module). Zero when touching or penetrating;
     /// also zero for a non-finite q (treated as a collision). Infinite when
     /// nothing is checked.
     pub fn distance(&self, q: &Joints) -> f64 {
@@ -271,30 +291,51 @@ impl CollisionModel {
         })
     }
 
+    /// Distance of part `pi` posed by `part_in_obstacle` to obstacle `oi`.
+    fn pair_distance_m(&self, pi: usize, oi: usize, part_in_obstacle: &Isometry3<f64>) -> f64 {
+        let h = &self.obstacles[oi].half_extents_m;
+        match &self.parts[pi].shape {
+            PartShape::Capsule { a_m, b_m, radius_m } => {
+                segment_box(&(part_in_obstacle * a_m), &(part_in_obstacle * b_m), h) - radius_m
+            }
+            PartShape::Cuboid { half_extents_m } => box_box(half_extents_m, part_in_obstacle, h),
+        }
+    }
+
     fn closest(&self, q: &Joints) -> Option<(f64, usize, usize)> {
+        let &(p0, o0) = self.pairs.first()?;
+        if !q.iter().all(|v| v.is_finite()) {
+            return Some((0.0, p0, o0));
+        }
         let frames = self.arm.link_frames(q);
         let poses: Vec<_> = self
             .parts
             .iter()
-            .map(|p| to_pose(&(frames[p.frame] * p.local)))
+            .map(|p| frames[p.frame] * p.local)
             .collect();
+        // Lower bound per pair (the part's bounding sphere against the box),
+        // then exact distances in increasing bound until no bound can win.
+        let mut candidates: Vec<(f64, usize, usize, Isometry3<f64>)> = self
+            .pairs
+            .iter()
+            .map(|&(pi, oi)| {
+                let o = &self.obstacles[oi];
+                let local = o.inverse_pose * poses[pi];
+                let centre = local.translation.vector;
+                let outside = (centre.abs() - o.half_extents_m).map(|v| v.max(0.0));
+                (outside.norm() - self.part_bounds_m[pi], pi, oi, local)
+            })
+            .collect();
+        candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         let mut best: Option<(f64, usize, usize)> = None;
-        for &(pi, oi) in &self.pairs {
-            let o = &self.obstacles[oi];
-            let d = query::distance(
-                &poses[pi],
-                self.parts[pi].as_shape(),
-                &o.parry_pose,
-                &o.cuboid,
-            )
-            // Unsupported pairs cannot occur (capsule/cuboid vs cuboid); if they
-            // did, a zero distance keeps the robot still.
-            .map_or(0.0, |s| {
-                f64::from(s.distance) - self.parts[pi].sweep_radius_m
-            });
+        for (lower_m, pi, oi, local) in &candidates {
+            if best.is_some_and(|(b, _, _)| *lower_m >= b) {
+                break;
+            }
+            let d = self.pair_distance_m(*pi, *oi, local);
             let d = if d.is_finite() { d.max(0.0) } else { 0.0 };
             if best.is_none_or(|(b, _, _)| d < b) {
-                best = Some((d, pi, oi));
+                best = Some((d, *pi, *oi));
             }
         }
         best

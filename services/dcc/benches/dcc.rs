@@ -1,6 +1,7 @@
 //! Timing of the collision service's work per request: d(q) alone, and a
 //! full answer (eq. 6.43 over a 10-step plan plus the bisection when the
-//! first step does not pass), near the conrod obstacles.
+//! first step does not pass), near the conrod obstacles; and the truth
+//! side's oracle distance the joint server publishes.
 //! Run: `cargo bench -p dcc --bench dcc` (target: query median <= 0.5 ms).
 
 use std::hint::black_box;
@@ -12,6 +13,7 @@ use common::timing::Summary;
 use dcc::{CollisionModel, answer};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use sim::clearance::TrueClearance;
 
 const QUERIES: usize = 5_000;
 /// Between the conrod start and goal configurations (config/conrod.toml):
@@ -26,6 +28,8 @@ fn report(name: &str, samples_ns: &mut [u64]) {
 fn main() {
     let model = CollisionModel::new(&CollisionConfig::default()).expect("default geometry");
     let mut rng = StdRng::seed_from_u64(3);
+    let oracle = TrueClearance::new(&model);
+    let mut oracle_ns = Vec::with_capacity(QUERIES);
     let mut distance_ns = Vec::with_capacity(QUERIES);
     let mut answer_ns = Vec::with_capacity(QUERIES);
     let mut verdicts = [0_usize; 3];
@@ -38,6 +42,9 @@ fn main() {
         let start = Instant::now();
         black_box(model.distance(black_box(&q)));
         distance_ns.push(start.elapsed().as_nanos() as u64);
+        let start = Instant::now();
+        black_box(oracle.distance(black_box(&q)));
+        oracle_ns.push(start.elapsed().as_nanos() as u64);
         // A 10-step plan at a velocity of up to 0.5 rad/s over dt = 0.1 s.
         let mut request = CollisionRequest {
             q_current_rad: q,
@@ -56,6 +63,10 @@ fn main() {
         verdicts[(response.verdict as usize).min(collision_verdict::COLLISION as usize)] += 1;
     }
     report("d(q)", &mut distance_ns);
+    report(
+        "true clearance (sim oracle, joint server at 100 Hz)",
+        &mut oracle_ns,
+    );
     report("request (10-step plan + bisection)", &mut answer_ns);
     println!(
         "verdicts: free {}, bounded {}, collision {}",

@@ -1,4 +1,4 @@
-//! Collision service library: robot-obstacle distances d(q) (parry3d), per-joint
+//! Collision service library: robot-obstacle distances d(q) (exact, f64), per-joint
 //! radius bounds r_j, the dynamic collision check of eq. 6.43 and the
 //! collision-free joint boxes found by bisection (thesis 5.5.2, 6.6, 6.8.2).
 //!

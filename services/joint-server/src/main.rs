@@ -13,6 +13,7 @@ use common::msg::{JointCommand, JointState, Pose, SimTruth, joint_status, proces
 use common::robot::ArmModel;
 use common::timing::{now_ns, sleep_until_ns, try_enable_realtime};
 use joint_server::{Interpolator, Limits, State};
+use sim::clearance::TrueClearance;
 use sim::plant::{DriveParams, PidGains, Plant};
 
 /// Longest time the shutdown brake may take before the process exits anyway, s.
@@ -105,8 +106,11 @@ fn main() {
         .collision
         .as_ref()
         .unwrap_or(&scenario.model.collision);
-    let true_collision =
-        CollisionModel::new(true_geometry).unwrap_or_else(|e| fatal("joint-server", e));
+    // Measured by the oracle, not by the controller side's d(q): the truth
+    // must not share a distance bug with the collision service.
+    let true_clearance = TrueClearance::new(
+        &CollisionModel::new(true_geometry).unwrap_or_else(|e| fatal("joint-server", e)),
+    );
     let truth_every = (scenario.joint_server.rate_hz / TRUTH_RATE_HZ)
         .round()
         .max(1.0) as u64;
@@ -238,7 +242,7 @@ fn main() {
                 t.b_t_c = Pose::from_isometry(&b_t_c);
                 t.b_t_o = Pose::from_isometry(&true_b_t_o);
                 // 0 when touching or penetrating: a collision.
-                t.clearance_m = true_collision.distance(&q);
+                t.clearance_m = true_clearance.distance(&q);
             });
             if let Err(e) = published {
                 status.record_error(&e.to_string());

@@ -7,7 +7,7 @@ use common::geometry::pose_from_spec;
 use common::msg::Joints;
 
 use super::{brute_distance, default_model, random_in_limits, rng};
-use crate::{BoxResult, CollisionModel, DISTANCE_TOLERANCE_M, DynamicCollisionCheck};
+use crate::{BoxResult, CollisionModel, DynamicCollisionCheck};
 
 /// Flange poses (thesis notation) with the gripper pointing down.
 fn ik(xyz_m: [f64; 3]) -> Vec<Joints> {
@@ -28,12 +28,9 @@ fn distance_matches_brute_force_on_random_configurations() {
             continue;
         }
         let brute = brute_distance(&model, &q, 60);
-        // Parry is exact up to f32/GJK; sampling overestimates by < ~2 mm here.
-        assert!(
-            d <= brute + DISTANCE_TOLERANCE_M,
-            "q {q:?}: parry {d} > brute {brute}"
-        );
-        assert!(brute - d < 3e-3, "q {q:?}: parry {d} << brute {brute}");
+        // d(q) is exact; sampling overestimates by < ~2 mm here.
+        assert!(d <= brute + 1e-9, "q {q:?}: d {d} > brute {brute}");
+        assert!(brute - d < 3e-3, "q {q:?}: d {d} << brute {brute}");
         checked += 1;
     }
 }
@@ -96,7 +93,7 @@ fn shoulder_is_not_checked_against_the_table() {
 }
 
 #[test]
-fn parry_overestimate_is_within_the_tolerance() {
+fn distance_never_exceeds_brute_force() {
     let model = default_model();
     let mut rng = rng(5);
     let mut worst = f64::NEG_INFINITY;
@@ -107,8 +104,8 @@ fn parry_overestimate_is_within_the_tolerance() {
             worst = worst.max(d - brute_distance(&model, &q, 60));
         }
     }
-    eprintln!("max parry - brute: {worst:e} m");
-    assert!(worst < DISTANCE_TOLERANCE_M, "{worst}");
+    eprintln!("max d(q) - brute: {worst:e} m");
+    assert!(worst < 1e-9, "{worst}");
 }
 
 #[test]

@@ -1,8 +1,10 @@
 //! Shared test helpers: seeded sampling and brute-force geometry.
 
+mod aligned;
 mod boxes;
 mod distance;
 mod radius;
+mod soundness;
 
 use common::config::CollisionConfig;
 use common::msg::Joints;
