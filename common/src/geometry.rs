@@ -116,7 +116,7 @@ fn parse_rotation_token(token: &str) -> Result<(Unit<Vector3<f64>>, f64), String
     Ok((axis, angle_deg))
 }
 
-/// Pose T = Txyz(p) R1 R2 ... (DESIGN §6 "Pose notation"): `xyz_m` is the
+/// Pose T = Txyz(p) R1 R2 ... (docs/DESIGN.md §5 (frames), "Scenario notation"): `xyz_m` is the
 /// origin in the parent frame, `rotations` as in [`parse_rotations`].
 pub fn pose_from_spec(xyz_m: [f64; 3], rotations: &str) -> Result<Isometry3<f64>, GeometryError> {
     for (axis, value) in ['x', 'y', 'z'].into_iter().zip(xyz_m) {
@@ -151,7 +151,7 @@ pub fn zyx_from_rotation(rotation: impl Into<Rotation3<f64>>) -> [f64; 3] {
     [phi, alpha, psi]
 }
 
-/// R = Rz(phi) Ry(alpha) Rx(psi) from [phi, alpha, psi] (DESIGN §8).
+/// R = Rz(phi) Ry(alpha) Rx(psi) from [phi, alpha, psi] (docs/DESIGN.md §5 (frames)).
 pub fn rotation_from_zyx(angles_rad: [f64; 3]) -> UnitQuaternion<f64> {
     let [phi, alpha, psi] = angles_rad;
     UnitQuaternion::from_axis_angle(&Vector3::z_axis(), phi)

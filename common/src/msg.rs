@@ -1,4 +1,4 @@
-//! The message contract between the cavs processes (DESIGN §4).
+//! The message contract between the cavs processes (docs/DESIGN.md §4 (messages)).
 //!
 //! Every payload is `#[repr(C)]`, fixed size, heap free and carries a [`Header`].
 //! Each type has an explicit, stable iceoryx2 type name `cavs::<Name>` so that
@@ -6,7 +6,7 @@
 //! layout. Angles are radians, lengths metres, times CLOCK_MONOTONIC
 //! nanoseconds unless a field name says otherwise. Poses are `xyz` (the child
 //! origin in the parent frame) plus z-y-x angles, R = Rz(phi) Ry(alpha) Rx(psi)
-//! (DESIGN §8).
+//! (docs/DESIGN.md §5 (frames)).
 
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -54,6 +54,10 @@ pub struct Header {
     pub seq: u64,
     /// Exposure time of the camera frame this message derives from, ns; 0 if none.
     pub origin_ns: u64,
+    /// When the producer received the input this message was computed from
+    /// (CLOCK_MONOTONIC, ns; 0 if none): with `stamp_ns` it splits a hop into
+    /// transport (previous stamp -> input_ns) and work (input_ns -> stamp).
+    pub input_ns: u64,
 }
 
 /// A rigid pose: `xyz_m` is the child frame's origin in the parent frame,
@@ -117,6 +121,23 @@ pub mod rejection {
     /// The segment would end moving toward a limit too fast to brake before it.
     pub const CANNOT_STOP: u32 = 9;
 
+    /// Stable snake-case key of a rejection code (summary and campaign files).
+    pub fn key(code: u32) -> &'static str {
+        match code {
+            NONE => "none",
+            NOT_FINITE => "not_finite",
+            BAD_DURATION => "bad_duration",
+            TARGET_OUT_OF_LIMITS => "target_out_of_limits",
+            TARGET_VELOCITY_OUT_OF_LIMITS => "target_velocity_out_of_limits",
+            PATH_OUT_OF_LIMITS => "path_out_of_limits",
+            VELOCITY_INFEASIBLE => "velocity_infeasible",
+            ACCELERATION_INFEASIBLE => "acceleration_infeasible",
+            STALE => "stale",
+            CANNOT_STOP => "cannot_stop",
+            _ => "unknown",
+        }
+    }
+
     /// Human-readable name of a rejection code.
     pub fn name(code: u32) -> &'static str {
         match code {
@@ -172,7 +193,7 @@ pub struct JointState {
 /// `{ns}/robot/joint_command`, 10-30 Hz, controller -> joint-server.
 ///
 /// Starts a quintic from the current reference (q, qd, qdd) that reaches
-/// (`q_target_rad`, `qd_target_rad_s`, 0) after `duration_s` (DESIGN §8).
+/// (`q_target_rad`, `qd_target_rad_s`, 0) after `duration_s` (docs/DESIGN.md §7 (joint server)).
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::JointCommand")]
 #[repr(C)]
@@ -351,7 +372,8 @@ pub struct SimTruth {
     pub b_t_c: Pose,
     /// True object pose in the base frame, bTo.
     pub b_t_o: Pose,
-    /// True minimum distance robot-obstacles, m (negative: penetration).
+    /// True minimum distance robot-obstacles, m (0: contact or penetration),
+    /// by the independent oracle `sim::clearance`.
     pub clearance_m: f64,
 }
 
@@ -398,7 +420,7 @@ mod tests {
     #[test]
     fn payload_sizes_are_fixed_and_frame_holds_a_full_image() {
         assert!(size_of::<ImageFrame>() >= IMAGE_WIDTH_PX * IMAGE_HEIGHT_PX);
-        assert_eq!(size_of::<Header>(), 24);
+        assert_eq!(size_of::<Header>(), 32);
         assert_eq!(size_of::<Feature>(), 24);
         assert_eq!(size_of::<PoseEstimate>() % 8, 0);
     }

@@ -1,6 +1,6 @@
 //! Clocks, absolute-deadline sleeping and latency statistics.
 
-/// CLOCK_MONOTONIC now, ns: the time base of every message stamp (DESIGN §4).
+/// CLOCK_MONOTONIC now, ns: the time base of every message stamp (docs/DESIGN.md §4 (messages)).
 pub fn now_ns() -> u64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
@@ -12,7 +12,7 @@ pub fn now_ns() -> u64 {
 }
 
 /// Sleeps until the absolute CLOCK_MONOTONIC time `deadline_ns`. Absolute
-/// deadlines do not accumulate the drift of `sleep(period)` (DESIGN §8).
+/// deadlines do not accumulate the drift of `sleep(period)` (docs/DESIGN.md §3 (topics)).
 pub fn sleep_until_ns(deadline_ns: u64) {
     let ts = libc::timespec {
         tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,

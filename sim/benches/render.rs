@@ -1,7 +1,7 @@
 //! Frame time of the renderer on the conrod scenario's start view (the
-//! bird's-eye view of DESIGN §6): 300 frames each with the scenario's
+//! bird's-eye view of docs/DESIGN.md §6 (truth and model)): 300 frames each with the scenario's
 //! settings, without noise, and with a 0.8 px blur; median and p99 ms/frame.
-//! The close goal view of DESIGN §6 (object 0.14 m ahead, large discs)
+//! The close goal view of docs/DESIGN.md §6 (truth and model) (object 0.14 m ahead, large discs)
 //! follows for comparison.
 //!
 //! `cargo bench -p sim --bench render`
@@ -16,7 +16,7 @@ use nalgebra::Point3;
 use sim::render::Renderer;
 
 const FRAMES: usize = 300;
-/// The goal configuration of DESIGN §6 (object 0.14 m in front).
+/// The goal configuration of docs/DESIGN.md §6 (truth and model) (object 0.14 m in front).
 const GOAL_Q_RAD: [f64; 6] = [1.560, 0.851, -2.752, -0.035, -1.453, -0.140];
 
 fn main() -> ExitCode {

@@ -1,4 +1,4 @@
-//! A thin typed layer over iceoryx2 (DESIGN §4, §12).
+//! A thin typed layer over iceoryx2 (docs/DESIGN.md §3 (topics)).
 //!
 //! Every topic is a publish-subscribe service `{ns}/<topic>` paired with an
 //! event service of the same name: publishers notify after each send, and
@@ -55,7 +55,7 @@ pub struct Bus {
 
 impl Bus {
     /// Opens the node for `process` in namespace `ns`, with iceoryx2's signal
-    /// handling disabled (it would swallow SIGINT/SIGTERM, DESIGN §12), and
+    /// handling disabled (it would swallow SIGINT/SIGTERM, docs/DESIGN.md §3 (topics)), and
     /// removes the resources of dead nodes a killed process left behind.
     pub fn open(ns: &str, process: &str) -> Result<Self, BusError> {
         validate_namespace(ns)?;

@@ -168,12 +168,14 @@ where
         let mut served = 0;
         while let Some(active) = self.port.receive().map_err(|e| err(&e))? {
             let request = *active.payload();
+            let received_ns = now_ns();
             let mut response = handler(&request);
             let seq = self.seq.get() + 1;
             self.seq.set(seq);
             let header = response.header_mut();
             header.seq = seq;
             header.origin_ns = request.header().origin_ns;
+            header.input_ns = received_ns;
             header.stamp_ns = now_ns();
             active.send_copy(response).map_err(|e| err(&e))?;
             served += 1;

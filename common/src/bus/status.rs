@@ -4,7 +4,7 @@ use super::{Bus, BusError, Publisher};
 use crate::msg::{Status, TEXT_BYTES, process_state, write_text};
 use crate::timing::{Summary, now_ns};
 
-/// Heartbeats are published at most this often (DESIGN §4: 1-10 Hz).
+/// Heartbeats are published at most this often (docs/DESIGN.md §3 (topics): 1-10 Hz).
 pub const STATUS_INTERVAL_NS: u64 = 200_000_000;
 
 /// Collects loop statistics and publishes them every [`STATUS_INTERVAL_NS`].

@@ -27,7 +27,7 @@ pub struct Qos {
 /// recorder, latency tools, tests).
 pub const MAX_NODES: usize = 32;
 
-/// A payload of the contract (DESIGN §4) bound to its topic.
+/// A payload of the contract (docs/DESIGN.md §4 (messages)) bound to its topic (docs/DESIGN.md §3 (topics)).
 pub trait Message: Debug + ZeroCopySend + PlacementDefault + 'static {
     /// Topic name below the namespace, e.g. `robot/joint_state`.
     const TOPIC: &'static str;

@@ -177,7 +177,7 @@ fn build_parts(cfg: &CollisionConfig) -> Result<Vec<RobotPart>, DccError> {
 }
 
 impl CollisionModel {
-    /// Builds the shapes of `cfg` on the CRS A465 of DESIGN §7.
+    /// Builds the shapes of `cfg` on the CRS A465 of docs/DESIGN.md §5 (kinematics).
     pub fn new(cfg: &CollisionConfig) -> Result<Self, DccError> {
         Self::with_arm(cfg, ArmModel::crs_a465())
     }

@@ -1,5 +1,5 @@
 //! Per-joint radius bounds r_j of the dynamic collision check (thesis 6.6.1,
-//! eq. 6.40; DESIGN §8).
+//! eq. 6.40; docs/DESIGN.md §8 (collision)).
 //!
 //! r_j bounds the distance from joint axis j (the z axis of DH frame j-1) to
 //! any point of the parts fixed in frames j..6, over ALL values of joints

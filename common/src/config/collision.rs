@@ -1,7 +1,7 @@
 //! Collision geometry of the robot, its flange boxes and the obstacles ([model.collision], thesis 6.6, Tables 6.5/6.6).
 //!
 //! Robot parts are capsules (segment + radius) and boxes fixed in a DH link
-//! frame (frame i after joint i, DESIGN §7); obstacles are boxes in the base
+//! frame (frame i after joint i, docs/DESIGN.md §5 (kinematics)); obstacles are boxes in the base
 //! frame. Box sizes are FULL edge lengths (Table 6.5 length x width x height
 //! along the box's x, y, z); a box's pose is its centre frame.
 
@@ -58,7 +58,7 @@ pub struct ObstacleSpec {
 /// Missing keys take their [`Default`] values.
 #[serde(deny_unknown_fields, default)]
 pub struct CollisionConfig {
-    /// Robot capsules (DESIGN §7).
+    /// Robot capsules (docs/DESIGN.md §8 (collision)).
     pub capsules: Vec<CapsuleSpec>,
     /// Robot boxes (camera, gripper).
     pub robot_boxes: Vec<RobotBoxSpec>,
@@ -111,7 +111,7 @@ fn obstacle(name: &str, size_m: [f64; 3], xyz_m: [f64; 3], rot_deg: &str) -> Obs
 }
 
 impl Default for CollisionConfig {
-    /// DESIGN §7 capsules; camera box 0.05 x 0.05 x 0.08 m around the optical
+    /// docs/DESIGN.md §8 (collision) capsules; camera box 0.05 x 0.05 x 0.08 m around the optical
     /// axis from z = -0.01 to the eTc origin (0, -0.085, 0.07); gripper box
     /// 0.06 x 0.02 x 0.10 m from the flange plane along flange z; Tables
     /// 6.5/6.6 obstacles (T = Txyz(p) Rz(..)); a 2 x 2 x 0.05 m table top with

@@ -1,5 +1,5 @@
 //! Scenario configuration: strict TOML, validated, with errors that name the
-//! file, the key and what was expected (DESIGN §5, §9).
+//! file, the key and what was expected (docs/DESIGN.md §6 (truth and model)).
 
 mod collision;
 mod mpc;
@@ -22,7 +22,7 @@ pub use tracker::{ExplicitCorrespondence, PredictionSource, ThresholdPolicy, Tra
 
 use crate::geometry::pose_from_spec;
 
-/// Exit code of every process for a configuration error (DESIGN §9).
+/// Exit code of every process for a configuration error (docs/DESIGN.md §6 (truth and model)).
 pub const CONFIG_ERROR_EXIT_CODE: i32 = 2;
 
 /// One bad thing in one file, printable as a single line.

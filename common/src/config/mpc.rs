@@ -18,7 +18,7 @@ pub struct MpcConfig {
     /// Prediction horizon Np (eq. 6.24): predicted steps q(1|k)..q(Np|k).
     pub horizon_np: u32,
     /// Control horizon Nc <= Np: free joint positions q(1|k)..q(Nc|k); past
-    /// Nc the last joint velocity is held (DESIGN §8).
+    /// Nc the last joint velocity is held (docs/DESIGN.md §9 (controllers)).
     pub horizon_nc: u32,
     /// Controller time step delta_t (eq. 6.12), s; also the re-planning period.
     pub dt_s: f64,
@@ -32,13 +32,13 @@ pub struct MpcConfig {
     /// Field-of-view margin inside the image border (eqs. 6.18, 6.19), px.
     pub fov_margin_px: f64,
     /// Exact L1 penalty per px of FOV violation per prediction step (elastic
-    /// FOV rows, DESIGN §8); large against the image cost.
+    /// FOV rows, docs/DESIGN.md §9 (controllers)); large against the image cost.
     pub fov_slack_penalty: f64,
     /// The task is finished when the RMS pixel error stays below this, px.
     pub convergence_rms_px: f64,
     /// ... for this long, s.
     pub convergence_hold_s: f64,
-    /// Refresh the model's bTo from the EKF each step (DESIGN §8). `false` is
+    /// Refresh the model's bTo from the EKF each step (docs/DESIGN.md §9 (controllers)). `false` is
     /// the thesis-pure mode: rough pose + image-offset correction only.
     pub refresh_pose_from_observer: bool,
     /// Stop commanding motion when no features arrived for this long, s.

@@ -31,7 +31,7 @@ pub struct ObserverConfig {
     /// (R = sigma^2 I, eq. 4.37; 4.5.5 uses 2 px).
     pub pixel_sigma_px: f64,
     /// Measurement variance given to a lost feature's rows, px^2 (4.5.3,
-    /// DESIGN §8): huge, never zero, so the row stays but carries no weight.
+    /// docs/DESIGN.md §10 (vision)): huge, never zero, so the row stays but carries no weight.
     pub lost_feature_variance_px2: f64,
     /// Divergence test: an update fails when the normalised innovation
     /// squared divided by its degrees of freedom (2 x visible features)

@@ -28,7 +28,7 @@ pub struct RenderConfig {
     /// Grey level of a disc.
     pub disc_grey: f64,
     /// Height of the table-top plane z = table_height_m in the base frame, m:
-    /// the background of every image (DESIGN §6 puts it at 0.10 m).
+    /// the background of every image (docs/DESIGN.md §6 (truth and model) puts it at 0.10 m).
     pub table_height_m: f64,
     /// Mean grey level of the table top.
     pub table_grey_mean: f64,

@@ -1,4 +1,4 @@
-//! The scenario file's structure (DESIGN §5). Every table rejects unknown
+//! The scenario file's structure (docs/DESIGN.md §6 (truth and model)). Every table rejects unknown
 //! keys; ranges are checked in `validate.rs`.
 
 use serde::{Deserialize, Serialize};
@@ -89,7 +89,7 @@ pub struct JointServerConfig {
 }
 
 /// A pose in thesis notation: T = Txyz(xyz_m) R1 R2 ... with the rotations of
-/// `rot_deg` ("Rz(90) Rx(-12.5)") about current axes (DESIGN §6).
+/// `rot_deg` ("Rz(90) Rx(-12.5)") about current axes (docs/DESIGN.md §5 (frames)).
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PoseSpec {

@@ -15,7 +15,7 @@ use crate::msg::{
 /// First bytes of every record file.
 pub const MAGIC: [u8; 8] = *b"CAVSREC\0";
 /// The format version this code writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Largest frame (and header) a reader accepts: far above the largest payload
 /// (a few KiB), so that a corrupt length is reported instead of allocated.
 pub const MAX_FRAME_BYTES: u32 = 1 << 20;

@@ -1,8 +1,11 @@
-//! The run record `record.cavsrec` (DESIGN §10): every message the recorder
+//! The run record `record.cavsrec` (docs/DESIGN.md §11 (records)): every message the recorder
 //! received, with its topic and receive stamp, so that a run can be judged
 //! (converged? collision? limits? latency?) after the processes are gone.
 //!
-//! # File format, version 1
+//! # File format, version 2
+//!
+//! Version 2 added `Header::input_ns` to every message; version 1 records
+//! are refused with the version named.
 //!
 //! All integers are little endian. The file is
 //!
@@ -38,8 +41,10 @@
 mod error;
 mod format;
 pub mod gaps;
+pub mod motion_bound;
 mod reader;
 mod report;
+pub mod stages;
 pub mod summary;
 mod writer;
 
@@ -51,12 +56,15 @@ pub use format::{
 pub use gaps::{SeqEvent, SeqTracker, TopicSeqStats, seq_table};
 pub use reader::{Record, RecordReader};
 pub use report::{SUMMARY_FILE, summarize_run_dir, write_summary_json};
+pub use stages::{StageLatency, stage_latency};
 pub use summary::{LatencyStats, RunSummary, summarize};
 pub use writer::RecordWriter;
 
 /// File name of the record inside a run directory.
 pub const RECORD_FILE: &str = "record.cavsrec";
 
+#[cfg(test)]
+mod stages_tests;
 #[cfg(test)]
 mod summary_tests;
 #[cfg(test)]

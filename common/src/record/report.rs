@@ -65,6 +65,17 @@ fn ratio(value: Option<f64>, joint: Option<u32>) -> String {
     }
 }
 
+fn rejected(by_key: &std::collections::BTreeMap<String, u64>) -> String {
+    if by_key.is_empty() {
+        return "0".to_string();
+    }
+    by_key
+        .iter()
+        .map(|(k, n)| format!("{n} {k}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 impl RunSummary {
     /// A multi-line table for the terminal.
     pub fn to_text(&self) -> String {
@@ -116,7 +127,37 @@ impl RunSummary {
                 "joint loop lateness",
                 stats(self.joint_loop_lateness_us, "us"),
             ),
+            ("joint loop overruns", self.joint_loop_overruns.to_string()),
+            (
+                "time-optimal bound",
+                or_none(self.time_optimal_bound_s, |t| format!("{t:.2} s")),
+            ),
+            (
+                "convergence ratio",
+                or_none(self.convergence_ratio, |r| {
+                    format!("{r:.2} (time / (bound + hold))")
+                }),
+            ),
+            ("commands rejected", rejected(&self.commands_rejected)),
+            (
+                "pipeline (image -> cmd)",
+                stats(self.pipeline_latency_ms, "ms"),
+            ),
         ];
+        let st = &self.latency_stages;
+        for (name, s) in [
+            ("  render", st.render_ms),
+            ("  image transport", st.image_transport_ms),
+            ("  tracker", st.tracker_ms),
+            ("  observer", st.observer_ms),
+            ("  features transport", st.features_transport_ms),
+            ("  controller law", st.controller_law_ms),
+            ("  collision round trip", st.collision_round_trip_ms),
+            ("  controller total", st.controller_total_ms),
+            ("  command transport", st.command_transport_ms),
+        ] {
+            rows.push((name, stats(s, "ms")));
+        }
         if self.truncated_tail {
             rows.push(("record", "final frame truncated".to_string()));
         }

@@ -9,10 +9,12 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
 use super::gaps::{SeqTracker, TopicSeqStats};
+use super::motion_bound::time_optimal_bound_s;
 use super::reader::Record;
+use super::stages::{StageLatency, stage_latency};
 use crate::camera::CameraIntrinsics;
 use crate::config::{RobotConfig, Scenario};
-use crate::msg::{Features, Joints, MAX_FEATURES, control_state, read_text};
+use crate::msg::{Features, Joints, MAX_FEATURES, control_state, read_text, rejection};
 use crate::reference::ReferenceFeatures;
 use crate::timing::Summary;
 
@@ -75,6 +77,13 @@ pub struct RunSummary {
     pub controller: Option<String>,
     /// First command (or first servoing step) to the first converged step, s.
     pub time_to_converge_s: Option<f64>,
+    /// Least time for the measured move (first -> last joint state) at the
+    /// velocity and acceleration limits in force: the slowest joint's
+    /// rest-to-rest trapezoid, s.
+    pub time_optimal_bound_s: Option<f64>,
+    /// `time_to_converge_s / (time_optimal_bound_s + convergence_hold_s)`:
+    /// 1 would be a time-optimal move plus the convergence hold.
+    pub convergence_ratio: Option<f64>,
     /// Final feature error: the last control status's RMS, else the last
     /// features against the reference, px.
     pub final_rms_px: Option<f64>,
@@ -102,6 +111,15 @@ pub struct RunSummary {
     pub end_to_end_latency_ms: Option<LatencyStats>,
     /// 1 kHz loop wake-up lateness (`JointState::loop_lateness_ns`), us.
     pub joint_loop_lateness_us: Option<LatencyStats>,
+    /// Image published -> joint command sent: cavs's own work per frame, ms.
+    pub pipeline_latency_ms: Option<LatencyStats>,
+    /// Per-stage split of the latency (see `common::record::stages`).
+    pub latency_stages: StageLatency,
+    /// Joint cycles that missed their deadline (the last `overruns` count).
+    pub joint_loop_overruns: u64,
+    /// Commands the joint server rejected, per rejection key
+    /// (`common::msg::rejection::key`).
+    pub commands_rejected: BTreeMap<String, u64>,
     /// Messages recorded per topic (subscribed but silent topics show 0).
     pub message_counts: BTreeMap<String, u64>,
     /// Sequence gaps and restarts per topic.
@@ -149,6 +167,12 @@ pub fn summarize(
         .map(|(_, s)| s.loop_lateness_ns)
         .collect();
     let gaps = SeqTracker::of_record(record);
+    let bound_s = motion_bound(record, &scenario.robot);
+    let convergence_ratio = match (convergence.time_s, bound_s) {
+        (Some(t), Some(b)) => Some(t / (b + scenario.model.mpc.convergence_hold_s)),
+        _ => None,
+    };
+    let stages = stage_latency(record);
     RunSummary {
         namespace: record.header.namespace.clone(),
         scenario: scenario.scenario.name.clone(),
@@ -158,6 +182,8 @@ pub fn summarize(
         converged_reason: convergence.reason,
         controller: controller_name(record),
         time_to_converge_s: convergence.time_s,
+        time_optimal_bound_s: bound_s,
+        convergence_ratio,
         final_rms_px,
         min_true_clearance_m: clearance,
         collision: clearance.is_some_and(|d| d <= 0.0),
@@ -175,6 +201,10 @@ pub fn summarize(
         solve_time_ms: LatencyStats::from_ns(&mut solve_ns, 1e6),
         end_to_end_latency_ms: LatencyStats::from_ns(&mut e2e_ns, 1e6),
         joint_loop_lateness_us: LatencyStats::from_ns(&mut lateness_ns, 1e3),
+        pipeline_latency_ms: stages.pipeline_ms,
+        latency_stages: stages,
+        joint_loop_overruns: record.joint_states().last().map_or(0, |(_, s)| s.overruns),
+        commands_rejected: rejections_by_key(record),
         message_counts: record.counts_by_topic(),
         sequence_gaps: gaps.stats(),
         sequence_gap_totals: gaps.totals(),
@@ -226,6 +256,37 @@ fn convergence(record: &Record) -> Convergence {
         reason,
         time_s,
     }
+}
+
+/// The time-optimal bound of the measured move, if joint states were recorded.
+fn motion_bound(record: &Record, robot: &RobotConfig) -> Option<f64> {
+    let (_, first) = record.joint_states().next()?;
+    let (_, last) = record.joint_states().last()?;
+    let bound = time_optimal_bound_s(
+        &first.q_rad,
+        &last.q_rad,
+        &robot.scaled_qd_max_rad_s(),
+        &robot.qdd_max_rad_s2,
+    );
+    bound.is_finite().then_some(bound)
+}
+
+/// Rejections per kind: each rise of the joint server's rejection counter is
+/// charged to the rejection it reports in that cycle.
+fn rejections_by_key(record: &Record) -> BTreeMap<String, u64> {
+    let mut out = BTreeMap::new();
+    let mut before: Option<u64> = None;
+    for (_, s) in record.joint_states() {
+        // A restarted joint server counts from 0 again.
+        let base = before.filter(|&b| b <= s.commands_rejected).unwrap_or(0);
+        let new = s.commands_rejected - base;
+        if new > 0 {
+            *out.entry(rejection::key(s.last_rejection).to_string())
+                .or_insert(0) += new;
+        }
+        before = Some(s.commands_rejected);
+    }
+    out
 }
 
 /// Recorded status processes that are not pipeline services.

@@ -35,6 +35,7 @@ fn header(seq: u64) -> Header {
         stamp_ns: 1_000 + seq,
         seq,
         origin_ns: 500 + seq,
+        input_ns: 700 + seq,
     }
 }
 
@@ -232,7 +233,7 @@ fn another_format_version_is_rejected_naming_both_versions() {
         ),
         "{e}"
     );
-    assert!(e.to_string().contains("version 7, expected 1"), "{e}");
+    assert!(e.to_string().contains("version 7, expected 2"), "{e}");
 }
 
 #[test]
@@ -287,7 +288,7 @@ fn the_header_layout_matches_the_documented_format() {
     let bytes = std::fs::read(&path).expect("read");
     assert!(offsets.is_empty());
     assert_eq!(&bytes[..8], b"CAVSREC\0");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 1);
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 2);
     let len = u32::from_le_bytes(bytes[12..16].try_into().expect("4")) as usize;
     assert_eq!(bytes.len(), 16 + len);
     // The namespace is the first field: a u64 length, then UTF-8.

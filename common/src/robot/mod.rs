@@ -1,4 +1,4 @@
-//! CRS A465 kinematics (DESIGN §7): standard DH forward kinematics
+//! CRS A465 kinematics (docs/DESIGN.md §5 (kinematics)): standard DH forward kinematics
 //! (bTe = f_robot(q), eq. 6.10), geometric Jacobians, closed-form inverse
 //! kinematics and the damped least-squares inverse of Appendix C.
 
@@ -149,7 +149,7 @@ pub struct ArmModel {
 }
 
 impl ArmModel {
-    /// The CRS A465 of DESIGN §7 with the limits of Table 6.2.
+    /// The CRS A465 of docs/DESIGN.md §5 (kinematics) with the limits of Table 6.2.
     pub fn crs_a465() -> Self {
         let row = |a_m, alpha_rad, d_m| DhRow {
             a_m,

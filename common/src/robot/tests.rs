@@ -12,7 +12,7 @@ pub(crate) fn random_in_limits(rng: &mut StdRng, limits: &JointLimits) -> JointV
     std::array::from_fn(|i| rng.random_range(limits.q_min_rad[i]..=limits.q_max_rad[i]))
 }
 
-/// The thesis's hand-measured eTc (DESIGN §6).
+/// The thesis's hand-measured eTc (docs/DESIGN.md §6 (truth and model)).
 pub(crate) fn model_e_t_c() -> Isometry3<f64> {
     pose_from_spec([0.0, -0.085, 0.070], "Rz(90) Rx(-12.5)").expect("valid spec")
 }

@@ -1,7 +1,7 @@
 //! Turning a controller's planned joint velocity into a joint-server
 //! segment that the server accepts: the quintic from the CURRENT reference
 //! state must stay inside the velocity, acceleration and position limits over
-//! its whole duration (the server checks exactly that, DESIGN §9).
+//! its whole duration (the server checks exactly that, docs/DESIGN.md §7 (joint server)).
 //!
 //! Commanding (q(1|k), qdot(1|k)) directly fails that check: from rest, arriving
 //! at q0 + v T with velocity v needs a velocity peak above v. A segment whose
@@ -163,7 +163,7 @@ fn stop_at(q_target_rad: [f64; JOINTS], duration_s: f64, fits: bool) -> SegmentC
     }
 }
 
-/// The joint server's own check (DESIGN §9) with the usable shares.
+/// The joint server's own check (docs/DESIGN.md §7 (joint server)) with the usable shares.
 fn fits(
     current: &JointRef,
     q1: &[f64; JOINTS],
@@ -174,6 +174,13 @@ fn fits(
     let Some(segment) = Quintic::new(current, q1, v1, duration_s) else {
         return false;
     };
+    // The server also rejects a segment whose end cannot stop before the
+    // limits (same rule, same margin: `stopping`).
+    if super::stopping::end_cannot_stop(q1, v1, &l.q_min_rad, &l.q_max_rad, &l.qdd_max_rad_s2)
+        .is_some()
+    {
+        return false;
+    }
     let e = segment.extrema();
     // A reference already beyond the usable share (but inside the hard
     // limit) may stay where it is, never go further.
@@ -292,5 +299,41 @@ mod stop_tests {
         let at_rest = JointRef::at_rest([0.5; JOINTS]);
         let c = stop_command(&at_rest, 0.1, &limits).expect("stop");
         assert_eq!((c.q_target_rad, c.duration_s), ([0.5; JOINTS], 0.1));
+    }
+
+    /// The pure-mode rejection of issue 10: q5 driven toward its lower limit
+    /// must never end a segment the server would refuse as CANNOT_STOP.
+    #[test]
+    fn segments_toward_a_limit_always_leave_room_to_brake_by_the_servers_rule() {
+        let l = CommandLimits {
+            q_min_rad: [-1.8151; JOINTS],
+            q_max_rad: [1.8151; JOINTS],
+            qd_max_rad_s: [0.157; JOINTS],
+            qdd_max_rad_s2: [0.3; JOINTS],
+            velocity_share: VELOCITY_HEADROOM,
+            accel_share: VELOCITY_HEADROOM,
+        };
+        for i in 0..400 {
+            let gap = 1e-7 * 1.05_f64.powi(i);
+            let current = JointRef {
+                q: [-1.8151 + gap; JOINTS],
+                qd: [-0.02; JOINTS],
+                qdd: [0.0; JOINTS],
+            };
+            let Some(c) = velocity_command(&current, &[-0.157; JOINTS], 0.1, &l) else {
+                continue;
+            };
+            if !c.fits {
+                continue;
+            }
+            let refused = super::super::stopping::end_cannot_stop(
+                &c.q_target_rad,
+                &c.qd_target_rad_s,
+                &l.q_min_rad,
+                &l.q_max_rad,
+                &l.qdd_max_rad_s2,
+            );
+            assert_eq!(refused, None, "gap {gap}: {c:?}");
+        }
     }
 }

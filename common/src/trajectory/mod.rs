@@ -1,4 +1,4 @@
-//! Quintic polynomial segments for six joints (DESIGN §8, thesis 6.9.1).
+//! Quintic polynomial segments for six joints (docs/DESIGN.md §7 (joint server), thesis 6.9.1).
 //!
 //! A segment joins a start state (q0, qd0, qdd0) to an end state
 //! (q1, qd1, qdd1) over a duration `T`. A new setpoint starts a new segment
@@ -13,6 +13,7 @@
 
 mod command;
 pub mod poly;
+pub mod stopping;
 
 pub use command::{
     CommandLimits, SegmentCommand, VELOCITY_HEADROOM, blend_target_rad, stop_command,

@@ -1,4 +1,4 @@
-//! When frames are due: absolute deadlines on a fixed grid (DESIGN §8: never
+//! When frames are due: absolute deadlines on a fixed grid (docs/DESIGN.md §3 (topics): never
 //! sleep(period), which accumulates the render time as drift).
 //!
 //! Deadline k is start + k period. The deadline is the frame's exposure

@@ -138,7 +138,7 @@ fn frame_clock_stays_defined_for_degenerate_rates() {
 
 /// The camera's chain at the conrod start: the joint state interpolated to
 /// an exposure, the true camera pose there, and the true scene rendered
-/// show all ten features (DESIGN §6: bird's-eye start, every feature in view).
+/// show all ten features (docs/DESIGN.md §6 (truth and model): bird's-eye start, every feature in view).
 #[test]
 fn the_conrod_start_view_shows_every_feature() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/conrod.toml");

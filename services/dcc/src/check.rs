@@ -5,7 +5,7 @@
 //! sum_j r_j |qb_j - qa_j| < d'(qa) + d'(qb). Then every q in the box with
 //! corners qa, qb has d'(q) > 0: d'(q) >= d'(qa) - sum r_j |q_j - qa_j| and
 //! likewise for qb, and inside the box the two weighted L1 distances add up
-//! to the left side (DESIGN §8). So any path inside the box keeps the margin.
+//! to the left side (docs/DESIGN.md §8 (collision)). So any path inside the box keeps the margin.
 
 use common::msg::Joints;
 

@@ -1,4 +1,4 @@
-//! The answer to one `{ns}/safety/collision` request (DESIGN §4): the plan
+//! The answer to one `{ns}/safety/collision` request (docs/DESIGN.md §8 (collision)): the plan
 //! q_k -> q(1|k) -> ... checked by eq. 6.43 and, when its first step does not
 //! pass, the bisection box the controller must re-solve in (eq. 6.62).
 

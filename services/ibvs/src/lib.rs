@@ -37,8 +37,8 @@
 //! direction of eq. 3.21 is kept). No FOV, joint-limit or collision handling:
 //! that contrast with the MPC is the point. To keep its commands acceptable to
 //! the joint server (which starts a quintic from its current reference and
-//! rejects segments exceeding the velocity or acceleration limits, DESIGN §8,
-//! §9), a command is shaped as a segment from that reference rather than
+//! rejects segments exceeding the velocity or acceleration limits, docs/DESIGN.md
+//! §7 (joint server)), a command is shaped as a segment from that reference rather than
 //! sent as a raw velocity: `common::trajectory::velocity_command` bounds the
 //! velocity change per period (uniformly, so it may bend the direction while
 //! it binds) and `stop_command` brakes within the acceleration limits.

@@ -247,7 +247,9 @@ impl Runner {
             );
             return Some(self.stop_with(control_state::CONVERGED, &line, 0, Some(&out)));
         }
+        let input_ns = self.frame.as_ref().map_or(0, |f| f.received_ns);
         let sent = self.commands.publish_with(origin_ns, |c| {
+            c.header.input_ns = input_ns;
             c.q_target_rad = out.q_target_rad;
             c.qd_target_rad_s = out.qd_rad_s;
             c.duration_s = self.config.dt_s;

@@ -8,7 +8,7 @@ use common::thesis::CONROD_POINTS_M;
 use common::trajectory::{JointRef, Quintic};
 use nalgebra::{Matrix2x6, Matrix6, Translation3, UnitQuaternion, Vector3};
 
-/// Goal and bird's-eye start of DESIGN §6, rad.
+/// Goal and bird's-eye start of docs/DESIGN.md §6 (truth and model), rad.
 const Q_GOAL: JointVector = [1.560, 0.851, -2.752, -0.035, -1.453, -0.140];
 const Q_START: JointVector = [1.603, 1.337, -2.604, 0.016, -1.765, 0.499];
 const DT_S: f64 = 0.1;
@@ -22,7 +22,7 @@ fn model() -> IbvsModel {
     }
 }
 
-/// The object pose of DESIGN §6's start/goal study.
+/// The true object pose of the start and goal of docs/DESIGN.md §6 (truth and model).
 fn b_t_o() -> Isometry3<f64> {
     pose_from_spec([0.13, 0.46, 0.17], "Rz(135) Ry(10)").expect("spec")
 }
@@ -318,7 +318,7 @@ fn too_few_features_and_the_finish_rule() {
 
 #[test]
 fn approach_from_the_birds_eye_start_converges_with_rough_depths() {
-    // DESIGN §6's start, depths from the scenario's rough pose (6 cm, 45 deg
+    // The start of docs/DESIGN.md §6 (truth and model), depths from the scenario's rough pose (6 cm, 45 deg
     // off), features one period old: on the model the approach stays well
     // inside the image (no FOV handling is needed here) and converges.
     let rough = pose_from_spec([0.10, 0.40, 0.15], "Rz(90)").expect("spec");

@@ -1,4 +1,4 @@
-//! Smooth stops (DESIGN §9: decelerate to rest within velocity and
+//! Smooth stops (docs/DESIGN.md §7 (joint server): decelerate to rest within velocity and
 //! acceleration limits).
 //!
 //! # The braking law
@@ -34,83 +34,43 @@ use crate::JOINTS;
 use crate::safety::Limits;
 use common::trajectory::{JointRef, Quintic};
 
-/// Shortest stop duration, s: a stop from (almost) rest still takes a
-/// sensible time rather than a degenerate `T -> 0`.
-pub const MIN_STOP_S: f64 = 0.01;
-
-/// Distance a coasting stop keeps from a joint limit, rad: absorbs the
-/// rounding of the brake instant so the stop never lands past the limit.
-pub const BRAKE_MARGIN_RAD: f64 = 1e-6;
+pub use common::trajectory::stopping::{BRAKE_MARGIN_RAD, BrakeDelay, MIN_STOP_S, stop_position};
 
 /// Geometric step of the duration search in [`plan_stop`].
 const SEARCH_RATIO: f64 = 1.05;
+
 /// The search stops at this multiple of its lower bound.
 const SEARCH_SPAN: f64 = 64.0;
+
 /// Relative rounding allowance on velocity and acceleration bounds.
 const ULPS: f64 = 1.0 + 1e-12;
+
 /// Bisection steps refining the first feasible duration (relative
 /// resolution 0.05 / 2^40).
 const BISECTIONS: usize = 40;
 
-/// End position of the minimum-jerk stop of duration `t_s` from (q, v, a).
-pub fn stop_position(q_rad: f64, qd_rad_s: f64, qdd_rad_s2: f64, t_s: f64) -> f64 {
-    q_rad + qd_rad_s * t_s / 2.0 + qdd_rad_s2 * t_s * t_s / 12.0
-}
-
-/// Shortest stop duration from a state with zero acceleration (coasting at
-/// `qd_rad_s`), s: `max_j 1.5 |v_j| / qdd_max_j`, at least [`MIN_STOP_S`].
+/// Shortest stop duration from a coasting state (see
+/// `common::trajectory::stopping`), with the server's acceleration limits.
 pub fn coast_stop_duration_s(qd_rad_s: &[f64; JOINTS], limits: &Limits) -> f64 {
-    (0..JOINTS)
-        .map(|j| 1.5 * qd_rad_s[j].abs() / limits.qdd_max_rad_s2[j])
-        .fold(MIN_STOP_S, f64::max)
+    common::trajectory::stopping::coast_stop_duration_s(qd_rad_s, &limits.qdd_max_rad_s2)
 }
 
-/// When a coasting arm must start braking, for the joint that must brake
-/// first.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BrakeDelay {
-    /// Time from the coasting state until braking must start, s; negative
-    /// if it is already too late.
-    pub delay_s: f64,
-    /// The joint that sets the delay.
-    pub joint: usize,
-    /// Where that joint would stop if it braked right now, rad.
-    pub stop_rad: f64,
-}
-
-/// The latest brake start for an arm coasting at `qd_rad_s` from `q_rad`,
-/// braking with the coast stop of duration `stop_s`: a joint moving toward a
-/// limit travels `v stop_s / 2` while braking, so it must start braking when
-/// it is that far (plus [`BRAKE_MARGIN_RAD`]) from the limit. `None` if no
-/// joint moves.
+/// The latest brake start for a coasting arm (see
+/// `common::trajectory::stopping::coast_brake_delay_s`), with the server's
+/// joint limits.
 pub fn coast_brake_delay_s(
     q_rad: &[f64; JOINTS],
     qd_rad_s: &[f64; JOINTS],
     stop_s: f64,
     limits: &Limits,
 ) -> Option<BrakeDelay> {
-    let mut first: Option<BrakeDelay> = None;
-    for j in 0..JOINTS {
-        let v = qd_rad_s[j];
-        if v == 0.0 {
-            continue;
-        }
-        let stop_rad = stop_position(q_rad[j], v, 0.0, stop_s);
-        let limit = if v > 0.0 {
-            limits.q_max_rad[j] - BRAKE_MARGIN_RAD
-        } else {
-            limits.q_min_rad[j] + BRAKE_MARGIN_RAD
-        };
-        let delay_s = (limit - stop_rad) / v;
-        if first.is_none_or(|f| delay_s < f.delay_s) {
-            first = Some(BrakeDelay {
-                delay_s,
-                joint: j,
-                stop_rad,
-            });
-        }
-    }
-    first
+    common::trajectory::stopping::coast_brake_delay_s(
+        q_rad,
+        qd_rad_s,
+        stop_s,
+        &limits.q_min_rad,
+        &limits.q_max_rad,
+    )
 }
 
 /// Shortest minimum-jerk stop from `from` that keeps |qdd| within the

@@ -1,6 +1,6 @@
 //! The reference generator the 1 kHz joint loop calls every cycle
-//! (thesis 6.9.1: quintic interpolation of 10-30 Hz setpoints; DESIGN §8,
-//! §9).
+//! (thesis 6.9.1: quintic interpolation of 10-30 Hz setpoints; docs/DESIGN.md
+//! §7 (joint server)).
 //!
 //! The reference is a piecewise function of absolute time, and every
 //! transition happens at its exact instant, not at the next loop tick: a

@@ -1,5 +1,5 @@
 //! joint-server library: the 1 kHz real-time side of cavs (thesis 6.9.1,
-//! DESIGN §8, §9), pure and clock-free (times are passed in as
+//! docs/DESIGN.md §7 (joint server)), pure and clock-free (times are passed in as
 //! CLOCK_MONOTONIC nanoseconds).
 //!
 //! - [`safety`]: limits and command validation;

@@ -22,7 +22,7 @@ const SHUTDOWN_BRAKE_TIMEOUT_S: f64 = 10.0;
 /// after an overrun (1 s at 1 kHz); beyond it the plant takes one long step.
 const MAX_CATCH_UP_PERIODS: u64 = 1000;
 
-/// Rate of `{ns}/sim/truth` (DESIGN §4), Hz.
+/// Rate of `{ns}/sim/truth` (docs/DESIGN.md §3 (topics)), Hz.
 const TRUTH_RATE_HZ: f64 = 100.0;
 
 /// The 1 kHz joint server with a simulated CRS A465.
@@ -143,6 +143,8 @@ fn main() {
     let mut overruns: u64 = 0;
     let mut stopping_since: Option<u64> = None;
     let mut last_command_seq = 0;
+    // When the command `last_command_seq` was taken from the bus, ns.
+    let mut last_command_received_ns = 0_u64;
     loop {
         sleep_until_ns(deadline);
         let woke = now_ns();
@@ -179,7 +181,10 @@ fn main() {
                 &c.qd_target_rad_s,
                 c.duration_s,
             ) {
-                Ok(()) => last_command_seq = c.header.seq,
+                Ok(()) => {
+                    last_command_seq = c.header.seq;
+                    last_command_received_ns = now_ns();
+                }
                 Err(r) => {
                     rejected_now = true;
                     tracing::warn!(seq = c.header.seq, "command {r}");
@@ -226,6 +231,7 @@ fn main() {
             m.status_flags = flags;
             m.last_rejection = interpolator.last_rejection().map(|r| r.code()).unwrap_or(0);
             m.last_command_seq = last_command_seq;
+            m.header.input_ns = last_command_received_ns;
             m.commands_accepted = interpolator.accepted_count();
             m.commands_rejected = interpolator.rejected_count();
             m.loop_lateness_ns = lateness;

@@ -1,4 +1,4 @@
-//! Why the joint server refused a command (DESIGN §9): one variant per
+//! Why the joint server refused a command (docs/DESIGN.md §7 (joint server)): one variant per
 //! kind, a one-line `Display` naming the joint, the value and the allowed
 //! range, a numeric code for the JointState message and a flag bit.
 
@@ -52,20 +52,20 @@ pub enum Rejection {
         limit_rad_s2: f64,
     },
     /// The segment ends moving toward a limit too fast to stop before it at
-    /// the acceleration limit (`stop_rad` is where the stop would end).
+    /// the acceleration limit: the stop would end at `stop_rad`, past
+    /// `bound_rad` (the joint limit `limit_rad` less the brake margin).
     CannotStop {
         joint: usize,
         stop_rad: f64,
-        min_rad: f64,
-        max_rad: f64,
+        bound_rad: f64,
+        limit_rad: f64,
     },
     /// The command's stamp is `age_s` old (negative: in the future).
     Stale { age_s: f64, max_age_s: f64 },
 }
 
 impl Rejection {
-    /// Numeric code, matching `common::msg::rejection` (1..8); `CannotStop`
-    /// is 9, a kind that module does not list yet.
+    /// Numeric code, matching `common::msg::rejection` (1..9).
     pub fn code(&self) -> u32 {
         match self {
             Self::NotFinite { .. } => 1,
@@ -159,13 +159,15 @@ impl fmt::Display for Rejection {
             Self::CannotStop {
                 joint,
                 stop_rad,
-                min_rad,
-                max_rad,
+                bound_rad,
+                limit_rad,
             } => write!(
                 f,
-                "rejected: joint q{} would end too fast to stop: a stop reaches {stop_rad:.6} \
-                 rad, outside [{min_rad}, {max_rad}] rad",
-                joint + 1
+                "rejected: joint q{} would end too fast to stop: a stop reaches {stop_rad:.9} \
+                 rad, past its braking bound {bound_rad:.9} rad (limit {limit_rad} rad, brake \
+                 margin {:e} rad)",
+                joint + 1,
+                common::trajectory::stopping::BRAKE_MARGIN_RAD
             ),
             Self::Stale { age_s, max_age_s } if age_s < 0.0 => write!(
                 f,

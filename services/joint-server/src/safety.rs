@@ -1,4 +1,4 @@
-//! Command validation (DESIGN §9): the joint server clamps nothing silently.
+//! Command validation (docs/DESIGN.md §7 (joint server)): the joint server clamps nothing silently.
 //! A command that is not finite, stale, outside the joint or velocity
 //! limits, or whose quintic would overshoot a limit, exceed the velocity or
 //! acceleration limit, or end in a state from which the arm cannot stop
@@ -12,7 +12,6 @@
 use std::fmt;
 
 use crate::JOINTS;
-use crate::braking;
 pub use crate::rejection::Rejection;
 use common::trajectory::{JointRef, Quintic};
 
@@ -42,7 +41,7 @@ pub struct Limits {
     /// stale, s.
     pub max_command_age_s: f64,
     /// The watchdog brakes after this many durations of the last accepted
-    /// segment without a new accepted command (DESIGN §9: 3). At least 1, so
+    /// segment without a new accepted command (docs/DESIGN.md §7 (joint server): 3). At least 1, so
     /// it can only act once the segment has ended.
     pub watchdog_segments: f64,
 }
@@ -61,7 +60,7 @@ impl Limits {
     /// duration and age bounds are tuning defaults the scenario overrides:
     /// 5 ms to 2 s segments (controllers run at 10-30 Hz), a 0.25 s
     /// maximum command age (2.5 periods at 10 Hz) and the watchdog after
-    /// 3 segment durations (DESIGN §9).
+    /// 3 segment durations (docs/DESIGN.md §7 (joint server)).
     pub fn crs_a465(velocity_scale: f64, qdd_max_rad_s2: f64) -> Self {
         let table = common::robot::JointLimits::crs_a465();
         Self {
@@ -250,17 +249,22 @@ pub fn validate_command(
         }
     }
     let end = seg.end();
-    let stop_s = braking::coast_stop_duration_s(&end.qd, limits);
-    if let Some((joint, stop_rad)) = braking::coast_brake_delay_s(&end.q, &end.qd, stop_s, limits)
-        .filter(|d| d.delay_s < 0.0)
-        .map(|d| (d.joint, d.stop_rad))
-    {
-        let (min_rad, max_rad) = (limits.q_min_rad[joint], limits.q_max_rad[joint]);
+    if let Some(d) = common::trajectory::stopping::end_cannot_stop(
+        &end.q,
+        &end.qd,
+        &limits.q_min_rad,
+        &limits.q_max_rad,
+        &limits.qdd_max_rad_s2,
+    ) {
         return Err(Rejection::CannotStop {
-            joint,
-            stop_rad,
-            min_rad,
-            max_rad,
+            joint: d.joint,
+            stop_rad: d.stop_rad,
+            bound_rad: d.bound_rad,
+            limit_rad: if end.qd[d.joint] > 0.0 {
+                limits.q_max_rad[d.joint]
+            } else {
+                limits.q_min_rad[d.joint]
+            },
         });
     }
     Ok(seg)

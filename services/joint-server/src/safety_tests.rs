@@ -198,10 +198,16 @@ fn reasons_print_one_line_and_flags_are_distinct() {
         Rejection::CannotStop {
             joint: 5,
             stop_rad: 3.3,
-            min_rad: -3.0,
-            max_rad: 3.0,
+            bound_rad: 3.0 - common::trajectory::stopping::BRAKE_MARGIN_RAD,
+            limit_rad: 3.0,
         },
     ];
+    // The message shows the bound actually applied, not only the limit.
+    let cannot_stop = all.last().map(ToString::to_string).unwrap_or_default();
+    assert!(
+        cannot_stop.contains("past its braking bound 2.999999000 rad"),
+        "{cannot_stop}"
+    );
     let mut seen = 0u32;
     for (i, r) in all.iter().enumerate() {
         let line = r.to_string();

@@ -17,9 +17,9 @@ use common::config::Scenario;
 use pipeline::{Pipeline, RunContext, parse_replacement};
 use supervise::Outcome;
 
-/// Runs a cavs process set from a pipeline file (default: the simulated
-/// robot, camera, tracker and observer, driven through the scenario's demo
-/// motion). Exit code: 0 when the run completed, 1 when a process failed or
+/// Runs a cavs process set from a pipeline file (default: the thesis
+/// experiment: teach, then the simulated robot and camera, tracker, observer,
+/// collision service and the MPC). Exit code: 0 when the run completed, 1 when a process failed or
 /// the run timed out, 2 for bad input or configuration, 130 on Ctrl-C.
 #[derive(Debug, Parser)]
 #[command(name = "run.sh", version, about, long_about = None)]

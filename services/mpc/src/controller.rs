@@ -156,7 +156,7 @@ impl MpcController {
             .model
             .features(&q_k, inputs.b_t_o)
             .ok_or(MpcError::ModelPointBehindCamera)?;
-        // eps = p(q) - p_d + (p_k - p(q_k)) = p(q) - target (DESIGN §8 erratum).
+        // eps = p(q) - p_d + (p_k - p(q_k)) = p(q) - target (erratum, docs/DESIGN.md §12 (errata)).
         let target_px: Vec<Option<[f64; 2]>> = inputs
             .measured_px
             .iter()

@@ -1,5 +1,5 @@
 //! The MPC cost of one control step (eq. 6.24) with the corrected error of
-//! DESIGN §8, its elastic field-of-view merit, and its Gauss-Newton model.
+//! docs/DESIGN.md §12 (errata), its elastic field-of-view merit, and its Gauss-Newton model.
 //!
 //! C(x) = 1/2 sum_{i=1}^{Np} eps(i|k)^T Q eps(i|k)
 //!      + 1/2 sum_{i=0}^{Np-1} qdot(i|k)^T W qdot(i|k),

@@ -1,5 +1,5 @@
 //! The prediction horizon as an affine map of the decision variables
-//! (eq. 6.12 with joint positions as inputs, DESIGN §8).
+//! (eq. 6.12 with joint positions as inputs, docs/DESIGN.md §9 (controllers)).
 //!
 //! Decision variables x = (q(1|k), .., q(Nc|k)); q(0|k) = q_k (eq. 6.33).
 //! Past Nc the last joint velocity is held:

@@ -200,6 +200,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             return Ok(stop(&ports, &s.limits, Some(&js), dt_s, step_k, why));
         };
         ports.command.publish_with(features.header.origin_ns, |c| {
+            c.header.input_ns = now;
             c.q_target_rad = command.q_target_rad;
             c.qd_target_rad_s = command.qd_target_rad_s;
             c.duration_s = command.duration_s;
@@ -212,6 +213,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
         };
         ports.control.publish_with(features.header.origin_ns, |c| {
             fill_status(c, step_k, state, &planned, solve_ns, measured_px);
+            c.header.input_ns = now;
             c.q_target_rad = command.q_target_rad;
         })?;
         status.record_cycle(now.saturating_sub(features.header.origin_ns), solve_ns);

@@ -1,10 +1,10 @@
 //! EKF measurement correction: the standard (covariance-form) Kalman update
-//! in place of app. D's garbled information form (eqs. D.5-D.7, DESIGN §8),
+//! in place of app. D's garbled information form (eqs. D.5-D.7, docs/DESIGN.md §12 (errata)),
 //! with the Joseph-form covariance update for numerical robustness.
 //!
 //! S = C P C^T + R, K = P C^T S^-1, x += K (z - G(x)),
 //! P = (I - K C) P (I - K C)^T + K R K^T.
-//! A lost feature keeps its rows with the huge variance of 4.5.3 (DESIGN §8:
+//! A lost feature keeps its rows with the huge variance of 4.5.3 (docs/DESIGN.md §12 (errata):
 //! "a huge measurement variance, not a zero"); its pseudo-measurement is its
 //! own prediction, so its innovation is zero and it corrects nothing.
 

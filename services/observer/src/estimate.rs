@@ -1,4 +1,4 @@
-//! The observer state as the `{ns}/vision/pose` payload (DESIGN §4).
+//! The observer state as the `{ns}/vision/pose` payload (docs/DESIGN.md §4 (messages)).
 
 use common::msg::{Pose, PoseEstimate};
 use nalgebra::Isometry3;

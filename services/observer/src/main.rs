@@ -69,6 +69,7 @@ fn main() {
         if let Err(e) = features_in.drain(|f| batch.push(*f)) {
             fail(&e);
         }
+        let received_ns = now_ns();
         for f in &batch {
             let woke = now_ns();
             let exposure_ns = f.header.origin_ns;
@@ -111,8 +112,10 @@ fn main() {
                 );
             }
             last_outcome = report.outcome;
-            let published =
-                pose_out.publish_with(exposure_ns, |p| ekf.fill_pose_estimate(&b_t_c, p));
+            let published = pose_out.publish_with(exposure_ns, |p| {
+                ekf.fill_pose_estimate(&b_t_c, p);
+                p.header.input_ns = received_ns;
+            });
             if let Err(e) = published {
                 status.record_error(&e.to_string());
             }

@@ -1,6 +1,6 @@
 //! Continuous relative-motion model dx/dt = f(x, u) behind the state
 //! difference equations (thesis eqs. 4.29-4.34), derived in full instead of
-//! the shorthand of eq. 4.27 (DESIGN §8).
+//! the shorthand of eq. 4.27 (docs/DESIGN.md §12 (errata)).
 //!
 //! With cRb the camera orientation's transpose, (v_c, w_c) the camera twist
 //! in the camera frame (eq. 4.26) and (v_o, w_o) the object-origin velocity

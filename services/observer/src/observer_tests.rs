@@ -1,5 +1,5 @@
 //! Closed-loop acceptance tests of the observer on simulated image streams
-//! (thesis 4.5.5 and the DESIGN §8 errata).
+//! (thesis 4.5.5 and docs/DESIGN.md §12 (errata)).
 
 use common::camera::CameraIntrinsics;
 use common::config::{DlsConfig, ObserverConfig};

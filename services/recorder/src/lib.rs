@@ -19,7 +19,7 @@ pub const DEFAULT_STATUS_OF: &str = "joint-server,camera,tracker,observer,dcc,mp
 /// seven are the data topics.
 pub const MAX_STATUS_TOPICS: usize = 64 - DATA_TOPICS.len();
 
-/// The data topics of DESIGN §4 the recorder subscribes to (all but the
+/// The data topics of docs/DESIGN.md §3 (topics) the recorder subscribes to (all but the
 /// request-response pair), in the order its WaitSet attaches them.
 pub const DATA_TOPICS: [&str; 7] = [
     topic::JOINT_STATE,

@@ -1,6 +1,6 @@
-//! `recorder`: writes every message of the contract (DESIGN §4, except the
+//! `recorder`: writes every message of the contract (docs/DESIGN.md §3 (topics), except the
 //! collision request-response pair) with its receive stamp into the run
-//! record (DESIGN §10). Camera frames are kept as metadata only. One WaitSet
+//! record (docs/DESIGN.md §11 (records)). Camera frames are kept as metadata only. One WaitSet
 //! wakes it on any topic; it never polls. Sequence gaps are logged as they
 //! happen and tabulated at shutdown.
 

@@ -24,6 +24,7 @@ fn h(seq: u64, stamp_ns: u64, origin_ns: u64) -> Header {
         stamp_ns,
         seq,
         origin_ns,
+        input_ns: 0,
     }
 }
 
