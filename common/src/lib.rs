@@ -2,6 +2,7 @@
 //! configuration, geometry, and the robot and camera models.
 
 pub mod bus;
+pub mod campaign;
 pub mod camera;
 pub mod cli;
 pub mod collision;

@@ -19,7 +19,9 @@ use iceoryx2::prelude::*;
 
 pub use pubsub::{Publisher, Subscriber};
 pub use rpc::{Client, Server};
-pub use shutdown::{install_shutdown_handler, request_shutdown, shutdown_requested};
+pub use shutdown::{
+    install_shutdown_handler, request_shutdown, shutdown_requested, take_shutdown_request,
+};
 pub use status::StatusReporter;
 pub use topics::{CollisionCheck, MAX_NODES, Message, Qos, Rpc};
 pub use waiter::{Waiter, Wake};

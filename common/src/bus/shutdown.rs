@@ -22,6 +22,12 @@ pub fn shutdown_requested() -> bool {
     SHUTDOWN.load(Ordering::SeqCst)
 }
 
+/// Whether a termination signal arrived since the last call, clearing it:
+/// for a supervisor that reacts to each Ctrl-C in turn (the campaign runner).
+pub fn take_shutdown_request() -> bool {
+    SHUTDOWN.swap(false, Ordering::SeqCst)
+}
+
 /// Asks every loop of this process to finish, as a signal would.
 pub fn request_shutdown() {
     SHUTDOWN.store(true, Ordering::SeqCst);

@@ -56,7 +56,7 @@ pub use format::{
 pub use gaps::{SeqEvent, SeqTracker, TopicSeqStats, seq_table};
 pub use reader::{Record, RecordReader};
 pub use report::{SUMMARY_FILE, summarize_run_dir, write_summary_json};
-pub use stages::{StageLatency, stage_latency};
+pub use stages::{StageLatency, StageSamples, stage_latency, stage_samples};
 pub use summary::{LatencyStats, RunSummary, summarize};
 pub use writer::RecordWriter;
 

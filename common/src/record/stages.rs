@@ -55,8 +55,58 @@ fn span(earlier_ns: u64, later_ns: u64) -> Option<u64> {
     (earlier_ns > 0 && later_ns >= earlier_ns).then(|| later_ns - earlier_ns)
 }
 
+/// The samples behind [`StageLatency`], ns, in the same order as its fields.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StageSamples {
+    pub render: Vec<u64>,
+    pub image_transport: Vec<u64>,
+    pub tracker: Vec<u64>,
+    pub observer: Vec<u64>,
+    pub features_transport: Vec<u64>,
+    pub controller_law: Vec<u64>,
+    pub collision_round_trip: Vec<u64>,
+    pub controller_total: Vec<u64>,
+    pub command_transport: Vec<u64>,
+    pub pipeline: Vec<u64>,
+}
+
+impl StageSamples {
+    /// (name, samples) per stage, in pipeline order (for plots).
+    pub fn named(&self) -> [(&'static str, &[u64]); 10] {
+        [
+            ("render", &self.render),
+            ("image transport", &self.image_transport),
+            ("tracker", &self.tracker),
+            ("observer", &self.observer),
+            ("features transport", &self.features_transport),
+            ("controller law", &self.controller_law),
+            ("collision round trip", &self.collision_round_trip),
+            ("controller total", &self.controller_total),
+            ("command transport", &self.command_transport),
+            ("pipeline (image -> command)", &self.pipeline),
+        ]
+    }
+}
+
 /// The stage split of `record`.
 pub fn stage_latency(record: &Record) -> StageLatency {
+    let s = stage_samples(record);
+    StageLatency {
+        render_ms: stats(s.render),
+        image_transport_ms: stats(s.image_transport),
+        tracker_ms: stats(s.tracker),
+        observer_ms: stats(s.observer),
+        features_transport_ms: stats(s.features_transport),
+        controller_law_ms: stats(s.controller_law),
+        collision_round_trip_ms: stats(s.collision_round_trip),
+        controller_total_ms: stats(s.controller_total),
+        command_transport_ms: stats(s.command_transport),
+        pipeline_ms: stats(s.pipeline),
+    }
+}
+
+/// Every stage's samples in `record`, ns.
+pub fn stage_samples(record: &Record) -> StageSamples {
     // Image and features send stamps per exposure.
     let image_sent: HashMap<u64, u64> = record
         .images()
@@ -68,60 +118,51 @@ pub fn stage_latency(record: &Record) -> StageLatency {
         .filter(|(_, f)| f.header.origin_ns > 0)
         .map(|(_, f)| (f.header.origin_ns, f.header.stamp_ns))
         .collect();
-    let render = record
-        .images()
-        .filter_map(|(_, m)| span(m.header.origin_ns, m.header.stamp_ns))
-        .collect();
-    let image_transport = record
-        .features()
-        .filter_map(|(_, f)| span(*image_sent.get(&f.header.origin_ns)?, f.header.input_ns))
-        .collect();
-    let tracker = record
-        .features()
-        .filter_map(|(_, f)| span(f.header.input_ns, f.header.stamp_ns))
-        .collect();
-    let observer = record
-        .poses()
-        .filter_map(|(_, p)| span(p.header.input_ns, p.header.stamp_ns))
-        .collect();
     let commands: Vec<_> = record
         .joint_commands()
         .map(|(_, c)| c.header)
         .filter(|h| h.origin_ns > 0)
         .collect();
-    let features_transport = commands
-        .iter()
-        .filter_map(|h| span(*features_sent.get(&h.origin_ns)?, h.input_ns))
-        .collect();
-    let controller_total = commands
-        .iter()
-        .filter_map(|h| span(h.input_ns, h.stamp_ns))
-        .collect();
-    let pipeline = commands
-        .iter()
-        .filter_map(|h| span(*image_sent.get(&h.origin_ns)?, h.stamp_ns))
-        .collect();
-    let law = record
-        .control_status()
-        .map(|(_, c)| c.solve_ns)
-        .filter(|&ns| ns > 0)
-        .collect();
-    let collision = record
-        .control_status()
-        .map(|(_, c)| c.dcc_ns)
-        .filter(|&ns| ns > 0)
-        .collect();
-    StageLatency {
-        render_ms: stats(render),
-        image_transport_ms: stats(image_transport),
-        tracker_ms: stats(tracker),
-        observer_ms: stats(observer),
-        features_transport_ms: stats(features_transport),
-        controller_law_ms: stats(law),
-        collision_round_trip_ms: stats(collision),
-        controller_total_ms: stats(controller_total),
-        command_transport_ms: stats(command_transport(record)),
-        pipeline_ms: stats(pipeline),
+    StageSamples {
+        render: record
+            .images()
+            .filter_map(|(_, m)| span(m.header.origin_ns, m.header.stamp_ns))
+            .collect(),
+        image_transport: record
+            .features()
+            .filter_map(|(_, f)| span(*image_sent.get(&f.header.origin_ns)?, f.header.input_ns))
+            .collect(),
+        tracker: record
+            .features()
+            .filter_map(|(_, f)| span(f.header.input_ns, f.header.stamp_ns))
+            .collect(),
+        observer: record
+            .poses()
+            .filter_map(|(_, p)| span(p.header.input_ns, p.header.stamp_ns))
+            .collect(),
+        features_transport: commands
+            .iter()
+            .filter_map(|h| span(*features_sent.get(&h.origin_ns)?, h.input_ns))
+            .collect(),
+        controller_law: record
+            .control_status()
+            .map(|(_, c)| c.solve_ns)
+            .filter(|&ns| ns > 0)
+            .collect(),
+        collision_round_trip: record
+            .control_status()
+            .map(|(_, c)| c.dcc_ns)
+            .filter(|&ns| ns > 0)
+            .collect(),
+        controller_total: commands
+            .iter()
+            .filter_map(|h| span(h.input_ns, h.stamp_ns))
+            .collect(),
+        command_transport: command_transport(record),
+        pipeline: commands
+            .iter()
+            .filter_map(|h| span(*image_sent.get(&h.origin_ns)?, h.stamp_ns))
+            .collect(),
     }
 }
 

@@ -2,6 +2,7 @@
 //! file for a scenario on a fresh namespace, logs each process to
 //! `runs/<stamp>/<process>.log`, and stops everything when the run ends.
 
+mod campaign;
 mod pipeline;
 mod supervise;
 mod teach;
@@ -68,9 +69,13 @@ struct Args {
     /// Print the resolved process list and exit.
     #[arg(long, global = true)]
     dry_run: bool,
+    /// Name of the run directory under `--runs-dir` (default: the UTC stamp);
+    /// the campaign runner names its runs `run-NN`.
+    #[arg(long, value_name = "NAME", global = true, hide = true)]
+    run_dir_name: Option<String>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Subcommand)]
+#[derive(Debug, Clone, PartialEq, Eq, Subcommand)]
 enum Mode {
     /// Run the pipeline (the default; preceded by the teach step when the
     /// pipeline sets `run.teach_first`).
@@ -78,6 +83,26 @@ enum Mode {
     /// Only the teach step: leaves reference.png and reference_features.toml
     /// in a new run directory.
     Teach,
+    /// Many runs of the scenario, each with the TRUE object pose perturbed
+    /// (the rough pose and the obstacles stay; the goal moves with the
+    /// object), in sequence, under `runs/<stamp>-campaign/`: writes
+    /// campaign.json, campaign.md and campaign.png. Every other option is
+    /// passed to each run. Exit code 0 when every run converged or stopped
+    /// with a reason and none collided or left the limits, 1 otherwise, 130
+    /// after Ctrl-C (which first lets the run in progress finish).
+    Campaign {
+        /// Number of runs.
+        #[arg(long, default_value_t = 10)]
+        runs: usize,
+        /// Campaign seed: the same seed gives the same perturbed poses.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Perturbation of `[truth] object_pose`: `thesis-6.7.4` (Gaussian,
+        /// sigma = [25, 25, 50] mm / 3 and [20, 20, 10] deg / 3 about z, y, x
+        /// in the object frame) or `none`.
+        #[arg(long, default_value = "thesis-6.7.4")]
+        perturb: String,
+    },
 }
 
 fn main() {
@@ -102,12 +127,35 @@ fn main() {
         .and_then(|p| p.parent().map(Path::to_path_buf))
         .unwrap_or_else(|| fatal("launcher", "cannot locate its own directory"));
 
+    if let Some(Mode::Campaign {
+        runs,
+        seed,
+        perturb,
+    }) = &args.command
+    {
+        if let Err(e) = install_shutdown_handler() {
+            fatal("launcher", e);
+        }
+        let plan = campaign::CampaignPlan {
+            scenario: &args.scenario,
+            runs_dir: &args.runs_dir,
+            runs: *runs,
+            seed: *seed,
+            perturb,
+            run_options: pass_through_options(&args),
+            bin_dir: &bin_dir,
+        };
+        std::process::exit(campaign::run(&plan));
+    }
     let stamp = chrono::Utc::now().format("%Y%m%d-%H%M%S").to_string();
     let ns = args
         .ns
         .clone()
         .unwrap_or_else(|| format!("cavs-{stamp}-{}", std::process::id()));
-    let run_dir = make_run_dir(&args.runs_dir, &stamp);
+    let run_dir = match &args.run_dir_name {
+        Some(name) => make_named_run_dir(&args.runs_dir, name),
+        None => make_run_dir(&args.runs_dir, &stamp),
+    };
     let scenario_copy = run_dir.join("scenario.toml");
     copy_or_die(&args.scenario, &scenario_copy);
     copy_or_die(&args.pipeline, &run_dir.join("pipeline.toml"));
@@ -137,7 +185,7 @@ fn main() {
         );
         std::process::exit(2);
     }
-    let mode = args.command.unwrap_or(Mode::Run);
+    let mode = args.command.clone().unwrap_or(Mode::Run);
     if args.reference.is_some() && mode == Mode::Run && !pipeline.run.teach_first {
         eprintln!(
             "run.sh: --reference: this pipeline runs no teach step; use `./run.sh teach --reference PNG`"
@@ -250,7 +298,47 @@ fn main() {
     std::process::exit(code);
 }
 
-fn make_run_dir(base: &Path, stamp: &str) -> PathBuf {
+/// The options of a plain run that every campaign run gets.
+fn pass_through_options(args: &Args) -> Vec<String> {
+    let mut out = Vec::new();
+    out.push("--pipeline".to_string());
+    out.push(args.pipeline.display().to_string());
+    for (name, binary) in &args.replace {
+        out.push("--replace".into());
+        out.push(format!("{name}={binary}"));
+    }
+    for name in &args.without {
+        out.push("--without".into());
+        out.push(name.clone());
+    }
+    if let Some(t) = args.timeout_s {
+        out.push("--timeout-s".into());
+        out.push(t.to_string());
+    }
+    if let Some(png) = &args.reference {
+        out.push("--reference".into());
+        out.push(png.display().to_string());
+    }
+    if let Some(q) = &args.reference_q {
+        out.push("--reference-q".into());
+        out.push(q.iter().map(f64::to_string).collect::<Vec<_>>().join(","));
+    }
+    out
+}
+
+/// `base/name`, which must not exist yet.
+fn make_named_run_dir(base: &Path, name: &str) -> PathBuf {
+    let dir = base.join(name);
+    if dir.exists() {
+        fatal("launcher", format!("run directory {} exists already", dir.display()));
+    }
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        fatal("launcher", format!("cannot create run directory {}: {e}", dir.display()));
+    }
+    dir
+}
+
+pub(crate) fn make_run_dir(base: &Path, stamp: &str) -> PathBuf {
     for i in 0..100 {
         let dir = if i == 0 {
             base.join(stamp)

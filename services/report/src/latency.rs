@@ -26,7 +26,9 @@ fn title(name: &str, unit: &str, c: &[(f64, f64)]) -> String {
 pub fn latency<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData) -> DrawResult<DB> {
     let root = root.titled("Latency (empirical CDFs)", font(22))?;
     let rec = &run.record;
-    let sets: [(&str, &str, Vec<f64>); 4] = [
+    let stages = common::record::stage_samples(rec);
+    let ms = |v: &[u64]| v.iter().map(|&ns| ns as f64 * 1e-6).collect::<Vec<f64>>();
+    let sets: [(&str, &str, Vec<f64>); 5] = [
         (
             "exposure -> joint command",
             "ms",
@@ -53,8 +55,14 @@ pub fn latency<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData)
                 .map(|(_, s)| s.loop_lateness_ns as f64 * 1e-3)
                 .collect(),
         ),
+        (
+            "pipeline: image sent -> command sent",
+            "ms",
+            ms(&stages.pipeline),
+        ),
     ];
-    for (i, (area, (name, unit, samples))) in root.split_evenly((2, 2)).iter().zip(sets).enumerate()
+    let areas = root.split_evenly((3, 2));
+    for (i, (area, (name, unit, samples))) in areas.iter().zip(sets).enumerate()
     {
         let c = cdf(samples);
         draw_panel(
@@ -64,6 +72,30 @@ pub fn latency<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData)
                 x_desc: format!("[{unit}]"),
                 y_desc: "fraction <= x".into(),
                 lines: vec![Line::new("", color(i), c)],
+                ..Default::default()
+            },
+        )?;
+    }
+    // The pipeline's stages (without the simulated rendering), one CDF each.
+    let lines = stages
+        .named()
+        .iter()
+        .filter(|(name, _)| !matches!(*name, "render" | "pipeline (image -> command)"))
+        .enumerate()
+        .map(|(i, (name, v))| {
+            let c = cdf(ms(v));
+            let p50 = percentile(&c, 0.5).unwrap_or(f64::NAN);
+            Line::new(format!("{name} (p50 {p50:.2})"), color(i), c)
+        })
+        .collect();
+    if let Some(area) = areas.get(5) {
+        draw_panel(
+            area,
+            &Panel {
+                title: "stages of the pipeline".into(),
+                x_desc: "[ms]".into(),
+                y_desc: "fraction <= x".into(),
+                lines,
                 ..Default::default()
             },
         )?;

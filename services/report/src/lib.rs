@@ -5,6 +5,7 @@
 //! by [`render!`] as PNG and SVG; [`write_report`] writes them all and
 //! `index.html`.
 
+pub mod campaign;
 pub mod data;
 pub mod draw;
 pub mod html;
@@ -35,7 +36,7 @@ pub const PLOTS: [(&str, &str, u32, u32); 7] = [
         800,
     ),
     ("pose_estimate", "Pose estimate vs truth", 1800, 800),
-    ("latency", "Latency", 1200, 800),
+    ("latency", "Latency", 1200, 1200),
 ];
 
 /// Name of the HTML page.

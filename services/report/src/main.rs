@@ -7,13 +7,18 @@ use std::time::Instant;
 
 use clap::Parser;
 
-/// Plots and an HTML page for a cavs run directory.
+/// Plots and an HTML page for a cavs run directory, or the plot of a
+/// campaign directory (`--campaign DIR`).
 #[derive(Parser)]
 #[command(version, about)]
 struct Args {
     /// Run directory holding record.cavsrec (and scenario.toml,
     /// reference_features.toml, summary.json when present).
-    run_dir: PathBuf,
+    #[arg(required_unless_present = "campaign", conflicts_with = "campaign")]
+    run_dir: Option<PathBuf>,
+    /// Campaign directory holding campaign.json: writes campaign.png/.svg.
+    #[arg(long, value_name = "DIR")]
+    campaign: Option<PathBuf>,
     /// Print nothing on success.
     #[arg(short, long)]
     quiet: bool,
@@ -23,14 +28,34 @@ fn main() -> ExitCode {
     // clap exits with 2 on bad arguments and 0 on --help.
     let args = Args::parse();
     let start = Instant::now();
-    match report::report_run_dir(&args.run_dir) {
+    if let Some(dir) = &args.campaign {
+        return match report::campaign::report_campaign_dir(dir) {
+            Ok(files) => {
+                if !args.quiet {
+                    if let Some(first) = files.first() {
+                        println!("report: {}", first.display());
+                    }
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("report: {e}");
+                ExitCode::from(1)
+            }
+        };
+    }
+    let Some(run_dir) = args.run_dir else {
+        eprintln!("report: expected a run directory or --campaign DIR");
+        return ExitCode::from(2);
+    };
+    match report::report_run_dir(&run_dir) {
         Ok(files) => {
             if !args.quiet {
                 println!(
                     "report: {} files in {:.2} s, open {}",
                     files.len(),
                     start.elapsed().as_secs_f64(),
-                    args.run_dir.join(report::INDEX_FILE).display()
+                    run_dir.join(report::INDEX_FILE).display()
                 );
             }
             ExitCode::SUCCESS
