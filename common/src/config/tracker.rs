@@ -134,17 +134,21 @@ pub struct TrackerConfig {
     /// hypothesis) must cost at least this many times the best one, and a
     /// re-acquired blob must be this many times closer than the next one.
     pub ambiguity_ratio: f64,
-    /// Largest RMS residual of the matched points after the similarity fit,
-    /// as a fraction of the fitted pattern's RMS spread: the rough pose's
-    /// perspective error grows with the pattern's image size (conrod: ~4 %
-    /// in the bird's-eye view, ~6 % at the goal), a wrong match is ~30 %.
+    /// Largest RMS residual of the matched points after the full-perspective
+    /// (PnP) fit of the teach step and first frame, as a fraction of the
+    /// fitted pattern's RMS spread; a wrong match is ~30 %. (The 2-D
+    /// similarity matcher, still used by `tracker::correspond`, applies it to
+    /// its similarity fit.)
     pub max_residual_fraction: f64,
-    /// Search range of the pattern rotation about the optical axis between the
-    /// rough model projection and the image (thesis 6.9: ~45 deg off).
+    /// Search range of the pattern rotation about the optical axis of the 2-D
+    /// similarity matcher only; the teach step and the first frame search the
+    /// object's whole turn about its z axis whatever the rough pose says.
     pub max_rotation_deg: f64,
-    /// Search range of the pattern scale (depth error of the rough pose).
+    /// Largest depth scaling of the correspondence's start poses (the rough
+    /// pose's depth error).
     pub max_scale_ratio: f64,
-    /// Fewest matched features to start tracking (4: enough for a PnP pose).
+    /// Fewest matched features to start tracking; the teach step and the
+    /// first frame need at least 6 (a 6-DOF pose fits almost any 4 points).
     pub min_features: usize,
     /// When not empty, used instead of the projection of the rough model.
     pub explicit_correspondence: Vec<ExplicitCorrespondence>,

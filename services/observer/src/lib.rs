@@ -8,7 +8,8 @@
 //! - [`measurement`]: the output equations G and Jacobian C (eqs. 4.35-4.38, D.4);
 //! - [`correction`]: the standard EKF update in Joseph form, lost features (4.5.3);
 //! - [`twist`]: the camera-twist input from two model camera poses;
-//! - [`pnp`]: reprojection-error PnP for (re-)initialisation;
+//! - [`pnp`]: reprojection-error PnP for (re-)initialisation (`common::pnp`,
+//!   shared with the tracker's correspondence check);
 //! - [`observer`]: [`PoseObserver`], tying it together with the divergence test;
 //! - [`estimate`]: the `vision/pose` payload.
 
@@ -18,7 +19,7 @@ pub mod estimate;
 pub mod measurement;
 pub mod motion;
 pub mod observer;
-pub mod pnp;
+pub use common::pnp;
 pub mod rate_inverse;
 pub mod state;
 pub mod transition;

@@ -6,31 +6,15 @@
 //! (eq. 4.36 with the skew of eq. 3.3). With dR = [E(a) da]x R,
 //! d(c p_j)/da = -[cRo o p_j]x E(a), and d(c p_j)/d(c p_o) = I.
 
-use common::camera::{CameraIntrinsics, MIN_DEPTH_M};
-use common::geometry::{skew, zyx_rate_matrix};
-use nalgebra::{Isometry3, Matrix2x3, Matrix3, Point3, SMatrix};
+use common::camera::CameraIntrinsics;
+use common::geometry::zyx_rate_matrix;
+use nalgebra::{Point3, SMatrix};
+
+/// The per-point projection and its pose-perturbation derivative, shared
+/// with PnP.
+pub use common::pnp::{pose_measurement, projection_derivative};
 
 use crate::state::{ANG, POS, STATE_DIM, StateVector, angles, c_t_o};
-
-/// d(u, v)/d(c p_j) at a camera-frame point, px/m; `None` unless the point
-/// lies at least [`MIN_DEPTH_M`] in front of the camera.
-pub fn projection_derivative(
-    intrinsics: &CameraIntrinsics,
-    p_c: &Point3<f64>,
-) -> Option<Matrix2x3<f64>> {
-    let finite = p_c.iter().all(|v| v.is_finite());
-    if !finite || p_c.z < MIN_DEPTH_M {
-        return None;
-    }
-    let inv_z = 1.0 / p_c.z;
-    #[rustfmt::skip]
-    let d_xy = Matrix2x3::new(
-        inv_z, 0.0, -p_c.x * inv_z * inv_z,
-        0.0, inv_z, -p_c.y * inv_z * inv_z,
-    );
-    let scale = intrinsics.matrix().fixed_view::<2, 2>(0, 0).into_owned();
-    Some(scale * d_xy)
-}
 
 /// One model point's predicted pixel (u, v) and its 2 x 12 row block of C;
 /// `None` if the point is not in front of the camera.
@@ -50,32 +34,12 @@ pub fn point_measurement(
     Some((uv, c))
 }
 
-/// Pixel (u, v) of `o_p` seen at pose `c_t_o`, and d(u, v) with respect to
-/// the pose perturbation (dp, dtheta) with p += dp, R = exp([dtheta]x) R
-/// (dtheta in the camera frame): 2 x 6, px/m and px/rad.
-pub fn pose_measurement(
-    c_t_o: &Isometry3<f64>,
-    o_p: &Point3<f64>,
-    intrinsics: &CameraIntrinsics,
-) -> Option<([f64; 2], SMatrix<f64, 2, 6>)> {
-    let p_c = c_t_o * o_p;
-    let uv = intrinsics.project(&p_c)?;
-    let d_point = projection_derivative(intrinsics, &p_c)?;
-    let rotated = c_t_o.rotation * o_p.coords;
-    let mut d = SMatrix::<f64, 2, 6>::zeros();
-    d.fixed_view_mut::<2, 3>(0, 0).copy_from(&d_point);
-    let d_theta: Matrix3<f64> = -skew(&rotated);
-    d.fixed_view_mut::<2, 3>(0, 3)
-        .copy_from(&(d_point * d_theta));
-    Some((uv, d))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::state::from_pose;
     use common::geometry::rotation_from_zyx;
-    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
     use rand::rngs::StdRng;
     use rand::{Rng, SeedableRng};
 

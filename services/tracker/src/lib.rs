@@ -5,8 +5,11 @@
 //!
 //! Pure library (no I/O, no clocks): `main.rs` wires it to the bus. The same
 //! code serves the teach step on a single reference image:
-//! [`Tracker::initialise`] (detect + correspond once), then
-//! [`Tracker::features`]. Pixel (column c, row r) is centred on (u, v) = (c, r).
+//! [`Tracker::start_from_model`] (detect + correspond once to the 3-D model
+//! at its rough pose, [`model_correspondence`]), then
+//! [`teach::reference_features`]. [`Tracker::initialise`] matches to 2-D
+//! predictions instead ([`correspond()`], for callers without a camera
+//! model). Pixel (column c, row r) is centred on (u, v) = (c, r).
 //!
 //! Per feature the tracker keeps a window on its predicted position, sized
 //! from the blob's size and speed; inside, a threshold midway between the
@@ -21,8 +24,12 @@ pub mod correspond;
 pub mod detect;
 pub mod features;
 pub mod image;
+pub mod model_correspondence;
+pub mod pose_hypotheses;
+pub mod rough_view;
 pub mod similarity;
 pub mod synthetic;
+pub mod teach;
 pub mod tracker;
 
 mod assignment;
@@ -31,6 +38,7 @@ mod centroid;
 mod components;
 mod error;
 mod measure;
+mod pose_fit;
 mod predict;
 mod search;
 mod threshold;
@@ -41,6 +49,8 @@ pub use detect::{Detection, MAX_DETECTIONS, detect};
 pub use error::CorrespondenceError;
 pub use features::fill_features;
 pub use image::{ImageError, ImageView};
+pub use model_correspondence::{ModelCorrespondence, correspond_to_model};
+pub use rough_view::RoughView;
 pub use similarity::Similarity;
 pub use tracker::{TrackedFeature, Tracker};
 

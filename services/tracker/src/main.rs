@@ -1,12 +1,14 @@
 //! `tracker`: follows the object's features in every `{ns}/camera/image`
 //! frame (adaptive windows and thresholds, thesis 6.9.1) and publishes
 //! `{ns}/vision/features` with the frame's `origin_ns` and joint state.
-//! The first frame's blobs are matched to the MODEL's points projected with
-//! the rough object pose; later the observer's estimate (when it has one)
-//! predicts where lost features come back.
+//! The first frame's blobs are matched to the MODEL's points around the
+//! rough object pose (full-perspective check, `tracker::model_correspondence`);
+//! later the observer's estimate (when it has one) predicts where lost
+//! features come back.
 //!
 //! `--reference PNG --out FILE` instead tracks one reference image (the
-//! teach step) and writes its features for the controller.
+//! teach step) and writes its features for the controller; it exits non-zero,
+//! writing nothing, unless every model point was found unambiguously.
 
 use std::path::{Path, PathBuf};
 
@@ -17,13 +19,12 @@ use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::{Scenario, load_toml};
 use common::image_io::read_grey_png;
 use common::msg::{Features, ImageFrame, Joints, PoseEstimate, process_state};
-use common::reference::{
-    REFERENCE_CAPTURE_FILE, ReferenceCapture, ReferenceFeature, ReferenceFeatures,
-};
+use common::reference::{REFERENCE_CAPTURE_FILE, ReferenceCapture, ReferenceFeatures};
 use common::robot::ArmModel;
 use common::timing::now_ns;
 use nalgebra::{Isometry3, Point3};
-use tracker::{ImageView, Tracker, fill_features};
+use tracker::teach::reference_features;
+use tracker::{ImageView, RoughView, Tracker, fill_features};
 
 /// Feature tracker on the camera frames.
 #[derive(Debug, Parser)]
@@ -69,6 +70,18 @@ impl Model {
         }
     }
 
+    /// The model's view from `q` of the object believed at `b_t_o`.
+    fn rough_view(&self, q: &Joints, b_t_o: &Isometry3<f64>) -> RoughView {
+        RoughView::from_configuration(
+            &self.arm,
+            q,
+            &self.e_t_c,
+            b_t_o,
+            self.camera,
+            self.points.clone(),
+        )
+    }
+
     /// Pixel predictions of every model point with the camera at `q`.
     fn predict(&self, q: &Joints, b_t_o: &Isometry3<f64>) -> Vec<Option<[f64; 2]>> {
         let c_t_o = self.arm.camera_pose(q, &self.e_t_c).inverse() * b_t_o;
@@ -99,12 +112,14 @@ fn track_reference(scenario: &Scenario, model: &Model, png: &Path, out: &Path) {
         &image.pixels,
     )
     .unwrap_or_else(|e| fatal("tracker", format!("{}: {e}", png.display())));
+    let config = &scenario.model.tracker;
     let capture_path = png.with_file_name(REFERENCE_CAPTURE_FILE);
-    let predictions = if capture_path.is_file() {
+    let started = if capture_path.is_file() {
         let capture: ReferenceCapture = load_toml(&capture_path).unwrap_or_else(|e| e.exit());
-        model.predict(&capture.q_rad, &model.rough_b_t_o)
-    } else if !scenario.model.tracker.explicit_correspondence.is_empty() {
-        vec![None; model.points.len()]
+        let rough = model.rough_view(&capture.q_rad, &model.rough_b_t_o);
+        Tracker::start_from_model(&view, config, &rough)
+    } else if !config.explicit_correspondence.is_empty() {
+        Tracker::start(&view, config, &vec![None; model.points.len()])
     } else {
         fatal(
             "tracker",
@@ -114,25 +129,9 @@ fn track_reference(scenario: &Scenario, model: &Model, png: &Path, out: &Path) {
             ),
         )
     };
-    let tracker = Tracker::start(&view, &scenario.model.tracker, &predictions)
+    let features = started
+        .and_then(|tracker| reference_features(tracker.features()))
         .unwrap_or_else(|e| fatal("tracker", format!("{}: {e}", png.display())));
-    let features: Vec<ReferenceFeature> = tracker
-        .features()
-        .iter()
-        .filter(|f| f.valid)
-        .map(|f| ReferenceFeature {
-            model_index: f.model_index as u32,
-            u_px: f.uv_px[0],
-            v_px: f.uv_px[1],
-        })
-        .collect();
-    if features.len() < model.points.len() {
-        tracing::warn!(
-            "{} of {} model points found in the reference image",
-            features.len(),
-            model.points.len()
-        );
-    }
     let reference = ReferenceFeatures {
         image: png
             .file_name()
@@ -194,7 +193,11 @@ fn stream(args: &Args, scenario: &Scenario, model: &Model) {
             let predictions = model.predict(&frame.q_at_exposure_rad, &b_t_o);
             let tracked = match &mut tracker {
                 Some(t) => t.track(&view, &predictions),
-                None => match Tracker::start(&view, &scenario.model.tracker, &predictions) {
+                None => match Tracker::start_from_model(
+                    &view,
+                    &scenario.model.tracker,
+                    &model.rough_view(&frame.q_at_exposure_rad, &b_t_o),
+                ) {
                     Ok(t) => {
                         tracing::info!(
                             "correspondence found: {} of {} features",
@@ -214,6 +217,7 @@ fn stream(args: &Args, scenario: &Scenario, model: &Model) {
                 },
             };
             let published = out.publish_with(frame.header.origin_ns, |f| {
+                f.header.input_ns = woke;
                 fill_features(tracked, f);
                 f.frame_seq = frame.header.seq;
                 f.q_at_exposure_rad = frame.q_at_exposure_rad;

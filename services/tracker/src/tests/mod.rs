@@ -1,6 +1,10 @@
-//! Behaviour tests on synthetic frames (see [`crate::synthetic`]).
+//! Behaviour tests on synthetic frames (see [`crate::synthetic`]) and on the
+//! simulator's rendered views of the conrod scenario.
 
 mod correspondence;
 mod detection;
+mod model_failures;
+mod model_match;
+mod scene;
 mod support;
 mod tracking;

@@ -1,21 +1,60 @@
 //! Starting the tracker on the first frame (or the teach step's single
-//! reference image): detection plus correspondence to the model's
-//! prediction, or hand-placed positions.
+//! reference image): detection plus correspondence to the 3-D model at its
+//! rough pose (or, for callers without a camera model, to 2-D predictions),
+//! or hand-placed positions.
 
 use common::config::TrackerConfig;
 use common::msg::MAX_FEATURES;
 
 use super::{Track, TrackedFeature, Tracker};
 use crate::correspond::correspond;
-use crate::detect::detect;
+use crate::detect::{Detection, detect};
 use crate::error::CorrespondenceError;
 use crate::image::ImageView;
 use crate::measure::Rules;
+use crate::model_correspondence::correspond_to_model;
+use crate::rough_view::RoughView;
 use crate::search::Search;
 
 impl Tracker {
     /// From the explicit correspondence of `config` when it has one, else by
-    /// detection and correspondence to `predictions` (index = model point).
+    /// detection and correspondence to the model of `rough`.
+    pub fn start_from_model(
+        view: &ImageView<'_>,
+        config: &TrackerConfig,
+        rough: &RoughView,
+    ) -> Result<Tracker, CorrespondenceError> {
+        if config.explicit_correspondence.is_empty() {
+            return Tracker::initialise_from_model(view, config, rough);
+        }
+        let points = rough.object_points_m.len();
+        Tracker::from_correspondence(view, config, points, &explicit(config))
+    }
+
+    /// Detects the blobs of `view` and matches them to the model points of
+    /// `rough` ([`crate::model_correspondence`]). Model points left
+    /// unmatched start lost, searched for around their fitted projection.
+    pub fn initialise_from_model(
+        view: &ImageView<'_>,
+        config: &TrackerConfig,
+        rough: &RoughView,
+    ) -> Result<Tracker, CorrespondenceError> {
+        let detections = detect(view, config);
+        let positions: Vec<[f64; 2]> = detections.iter().map(|d| d.uv_px).collect();
+        let c = correspond_to_model(&positions, rough, config)?;
+        Ok(Tracker::matched(
+            config,
+            &detections,
+            &c.matches,
+            &c.fitted_px,
+            &rough.predictions(),
+        ))
+    }
+
+    /// From the explicit correspondence of `config` when it has one, else by
+    /// detection and correspondence to `predictions` (index = model point)
+    /// by a 2-D similarity ([`crate::correspond()`]): for callers without a
+    /// camera model. The services use [`Tracker::start_from_model`].
     pub fn start(
         view: &ImageView<'_>,
         config: &TrackerConfig,
@@ -24,12 +63,7 @@ impl Tracker {
         if config.explicit_correspondence.is_empty() {
             return Tracker::initialise(view, config, predictions);
         }
-        let explicit: Vec<(usize, [f64; 2])> = config
-            .explicit_correspondence
-            .iter()
-            .map(|e| (e.model_index, [e.u_px, e.v_px]))
-            .collect();
-        Tracker::from_correspondence(view, config, predictions.len(), &explicit)
+        Tracker::from_correspondence(view, config, predictions.len(), &explicit(config))
     }
 
     /// Detects the blobs of `view` and matches them to the model points
@@ -44,29 +78,47 @@ impl Tracker {
         let detections = detect(view, config);
         let positions: Vec<[f64; 2]> = detections.iter().map(|d| d.uv_px).collect();
         let c = correspond(&positions, predictions, config)?;
-        let mut tracker = Tracker::empty(config, predictions.len());
-        let mut areas: Vec<f64> = c
-            .matches
+        let guesses: Vec<Option<[f64; 2]>> = predictions
+            .iter()
+            .map(|p| p.map(|p| c.transform.apply(p)))
+            .collect();
+        Ok(Tracker::matched(
+            config,
+            &detections,
+            &c.matches,
+            &guesses,
+            predictions,
+        ))
+    }
+
+    /// The tracker on `detections` matched per model point by `matches`;
+    /// an unmatched point starts lost at its `guesses` entry (the model's
+    /// fitted prediction). `predictions` are the caller's for this frame.
+    fn matched(
+        config: &TrackerConfig,
+        detections: &[Detection],
+        matches: &[Option<usize>],
+        guesses: &[Option<[f64; 2]>],
+        predictions: &[Option<[f64; 2]>],
+    ) -> Tracker {
+        let mut tracker = Tracker::empty(config, matches.len());
+        let mut areas: Vec<f64> = matches
             .iter()
             .flatten()
             .map(|&j| detections[j].area_px)
             .collect();
         areas.sort_by(f64::total_cmp);
         let typical_area = areas.get(areas.len() / 2).copied().unwrap_or(0.0);
-        for (i, m) in c.matches.iter().enumerate() {
+        for (i, m) in matches.iter().enumerate() {
             let f = &mut tracker.features[i];
             match m {
                 Some(j) => {
                     (f.uv_px, f.area_px, f.valid, f.frames_lost) =
-                        (positions[*j], detections[*j].area_px, true, 0);
+                        (detections[*j].uv_px, detections[*j].area_px, true, 0);
                     (tracker.tracks[i].located, tracker.tracks[i].missing) = (true, 0);
                 }
                 None => {
-                    let guess = predictions
-                        .get(i)
-                        .copied()
-                        .flatten()
-                        .map(|p| c.transform.apply(p));
+                    let guess = guesses.get(i).copied().flatten();
                     (f.uv_px, f.area_px) = (guess.unwrap_or([0.0, 0.0]), typical_area);
                 }
             }
@@ -80,7 +132,7 @@ impl Tracker {
             t.caller_uv_px = predictions.get(i).copied().flatten();
             if !tracker.features[i].valid {
                 t.snapshot = seen.clone();
-                let guess = predictions
+                let guess = guesses
                     .get(i)
                     .copied()
                     .flatten()
@@ -89,7 +141,7 @@ impl Tracker {
             }
         }
         tracker.seen = seen;
-        Ok(tracker)
+        tracker
     }
 
     /// Starts from hand-placed positions `(model_index, uv_px)` of some of
@@ -179,4 +231,13 @@ impl Tracker {
             outcomes: Vec::new(),
         }
     }
+}
+
+/// The hand-placed positions of `config`: (model index, uv px).
+fn explicit(config: &TrackerConfig) -> Vec<(usize, [f64; 2])> {
+    config
+        .explicit_correspondence
+        .iter()
+        .map(|e| (e.model_index, [e.u_px, e.v_px]))
+        .collect()
 }

@@ -4,7 +4,7 @@
 //! conrod's 10 points lie within 8 mm of a plane (Table 6.4), so these starts
 //! do not depend on the prior at all; LM then absorbs the off-plane part.
 
-use common::camera::CameraIntrinsics;
+use crate::camera::CameraIntrinsics;
 use nalgebra::{
     Isometry3, Matrix3, Point3, Rotation3, SMatrix, Translation3, Unit, UnitQuaternion, Vector3,
 };
@@ -161,7 +161,7 @@ pub fn mirror_pose(plane: &ModelPlane, c_t_o: &Isometry3<f64>) -> Option<Isometr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use common::geometry::{rotation_from_zyx, theta_r_from_rotation};
+    use crate::geometry::{rotation_from_zyx, theta_r_from_rotation};
 
     #[test]
     fn homography_recovers_the_pose_of_an_exactly_planar_model() {

@@ -1,20 +1,20 @@
 //! Levenberg-Marquardt minimisation of the reprojection error over cTo
-//! (DESIGN §8: Gauss-Newton on the reprojection error, here damped so that
+//! (docs/DESIGN.md §10 (vision): Gauss-Newton on the reprojection error, here damped so that
 //! it also converges from far-off starts).
 //!
 //! Cost: sum over tracked points of |(u, v)_j - G_j(cTo)|^2, px^2, with G the
 //! projection of eqs. 4.35-4.36. Steps perturb p += dp, R = exp([dtheta]x) R
 //! (camera frame); the normal equations (J^T J + lambda diag(J^T J)) delta =
-//! -J^T r use the analytic Jacobian of `measurement::pose_measurement`.
+//! -J^T r use the analytic Jacobian of [`pose_measurement`].
 //! With noisy features and a near-frontal, nearly planar model the cost has
 //! a flat valley (depth against tilt) in which Gauss-Newton converges only
 //! linearly; the iteration cap then leaves the pose within about 0.1 mm and
 //! 0.1 deg of the minimum, far inside the noise, and the EKF refines it.
 
-use common::camera::CameraIntrinsics;
 use nalgebra::{Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector3, Vector6};
 
-use crate::measurement::pose_measurement;
+use super::jacobian::pose_measurement;
+use crate::camera::CameraIntrinsics;
 
 /// Stopping rules of one solve.
 #[derive(Debug, Clone, Copy, PartialEq)]

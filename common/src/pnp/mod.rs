@@ -1,6 +1,7 @@
-//! Pose from the current features alone (PnP), for the observer's
-//! initialisation and re-initialisation (DESIGN §8: the rough pose can be
-//! 45 deg off, so never rely on the prior alone).
+//! Pose from the current features alone (PnP): the observer's
+//! initialisation and re-initialisation (docs/DESIGN.md §12 (errata): the rough pose can be
+//! 45 deg off, so never rely on the prior alone), and the tracker's check of
+//! a candidate correspondence by its full-perspective reprojection error.
 //!
 //! Starts, each refined by Levenberg-Marquardt on the reprojection error:
 //! the plane-homography pose (`planar`), and every given guess (the prior,
@@ -10,16 +11,19 @@
 //! statistically tied minima (the planar two-fold ambiguity under noise) the
 //! one whose plane normal is closest to the first guess's is taken.
 
+mod jacobian;
 mod planar;
 mod refine;
 
+pub use jacobian::{pose_measurement, projection_derivative};
 pub use planar::{ModelPlane, homography_start, mirror_pose};
 pub use refine::{PnpSettings, PnpSolution, refine, reprojection_cost};
 
 use std::f64::consts::FRAC_PI_2;
 
-use common::camera::CameraIntrinsics;
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+
+use crate::camera::CameraIntrinsics;
 
 /// Minima whose squared reprojection error is within this factor of the
 /// best count as tied: for the conrod with 2 px noise the two planar

@@ -1,9 +1,49 @@
 use super::*;
-use crate::tests_support::{conrod_points, observe, pose_error};
-use common::geometry::rotation_from_zyx;
+use crate::geometry::{rotation_from_zyx, theta_r_from_rotation};
+use crate::thesis::CONROD_POINTS_M;
 use nalgebra::{Translation3, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+
+/// Conrod feature points, object frame, m (thesis Table 6.4).
+fn conrod_points() -> Vec<Point3<f64>> {
+    CONROD_POINTS_M.iter().map(|p| Point3::from(*p)).collect()
+}
+
+/// A standard normal sample (Box-Muller).
+fn standard_normal(rng: &mut impl Rng) -> f64 {
+    let u1: f64 = rng.random_range(f64::EPSILON..1.0);
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// Projections of the conrod at `c_t_o` with Gaussian pixel noise of
+/// `sigma_px`; a point out of the image or behind the camera is lost.
+fn observe(
+    c_t_o: &Isometry3<f64>,
+    camera: &CameraIntrinsics,
+    sigma_px: f64,
+    rng: &mut impl Rng,
+) -> Vec<Option<[f64; 2]>> {
+    conrod_points()
+        .iter()
+        .map(|o_p| {
+            let uv = camera.project(&(c_t_o * o_p))?;
+            let noisy = [
+                uv[0] + sigma_px * standard_normal(rng),
+                uv[1] + sigma_px * standard_normal(rng),
+            ];
+            camera.visible(noisy, 0.0).then_some(noisy)
+        })
+        .collect()
+}
+
+/// Translation error, m, and rotation angle of the error, rad.
+fn pose_error(estimate: &Isometry3<f64>, truth: &Isometry3<f64>) -> (f64, f64) {
+    let dp = (estimate.translation.vector - truth.translation.vector).norm();
+    let angle = theta_r_from_rotation(estimate.rotation.inverse() * truth.rotation).norm();
+    (dp, angle)
+}
 
 fn settings() -> PnpSettings {
     PnpSettings {
@@ -97,7 +137,9 @@ fn homography_start_alone_needs_no_prior() {
         )
         .expect("start");
         let (dp_start, _) = pose_error(&start, &truth);
-        assert!(dp_start < 0.05, "near-planar start {dp_start} m off");
+        // The homography ignores the model's 8 mm out-of-plane offsets: a
+        // few cm off at steep tilts (up to 5.7 cm in these 20), LM absorbs it.
+        assert!(dp_start < 0.08, "near-planar start {dp_start} m off");
         let s = solve(&model, &features, &cam, &[], &settings()).expect("solved");
         let (dp, da) = pose_error(&s.c_t_o, &truth);
         assert!(dp < 1e-6 && da < 1e-6, "{dp} m, {da} rad");
