@@ -7,6 +7,13 @@
 //! rough pose (FOV rows active), and with 2 and 1 SQP iterations (is the
 //! third worth it?). A second pass records the controller's `mpc.*` trace
 //! spans to show which phase dominates (the tracing adds a little).
+//! Finally a cost sweep (issue 10, item 8): the refreshed-pose run at
+//! horizons Np 5, 10, 20, 40 against 4, 10 and 32 features (4: a subset of
+//! the conrod points; 32: the conrod plus 22 synthetic points on the plane
+//! of its top face, z = 0 in the object frame), one line per size point;
+//! then the same grid for a fixed amount of work: one cold step (no warm
+//! start, one SQP iteration) at the start configuration, and the phases
+//! of the largest point (Np 40, 32 features).
 //! Run: `cargo bench -p mpc --bench mpc_step` (target: median <= 2 ms,
 //! p99 <= 10 ms on the shared 2-core VM; its p99 is mostly other load).
 
@@ -31,6 +38,16 @@ const STEPS: usize = 200;
 /// Identical runs per variant (the samples differ only by machine noise).
 const REPEATS: usize = 5;
 
+/// Prediction horizons of the cost sweep.
+const SWEEP_NP: [u32; 4] = [5, 10, 20, 40];
+/// Timed cold steps per size point of the fixed-work sweep.
+const COLD_STEPS: usize = 1_000;
+/// Feature counts of the cost sweep (32 = `common::msg::MAX_FEATURES`).
+const SWEEP_FEATURES: [usize; 3] = [4, 10, 32];
+/// The conrod points kept for 4 features: the big end's two outer corners,
+/// its inner tip and the small end (no three collinear).
+const SUBSET_4: [usize; 4] = [0, 6, 3, 9];
+
 /// The simulated world and the controller's model of it.
 struct World {
     arm: ArmModel,
@@ -43,6 +60,8 @@ struct World {
     q_start: JointVector,
     qd_max: JointVector,
     desired_px: Vec<[f64; 2]>,
+    /// The taught view cTo (the reference of extra points).
+    c_t_o_goal: Isometry3<f64>,
 }
 
 fn pose(spec: &common::config::PoseSpec) -> Isometry3<f64> {
@@ -82,7 +101,93 @@ impl World {
             q_start: s.robot.q_start_rad,
             qd_max: s.robot.qd_max_rad_s.map(|v| v * s.robot.velocity_scale),
             desired_px,
+            c_t_o_goal,
         }
+    }
+
+    /// The same world with `n` features: the conrod points of [`SUBSET_4`]
+    /// for 4, all ten for 10, and for more the ten plus synthetic points
+    /// (identical in truth and model) from [`World::extra_points`].
+    fn with_features(&self, n: usize) -> World {
+        let mut w = World {
+            arm: self.arm.clone(),
+            model: self.model.clone(),
+            truth_points: self.truth_points.clone(),
+            desired_px: self.desired_px.clone(),
+            ..*self
+        };
+        if n == SUBSET_4.len() {
+            w.truth_points = SUBSET_4.iter().map(|&i| self.truth_points[i]).collect();
+            w.model.object_points_m = SUBSET_4
+                .iter()
+                .map(|&i| self.model.object_points_m[i])
+                .collect();
+        } else if n > self.truth_points.len() {
+            let extra = self.extra_points(n - self.truth_points.len());
+            w.truth_points.extend(&extra);
+            w.model.object_points_m.extend(&extra);
+        } else {
+            assert_eq!(n, self.truth_points.len(), "unsupported feature count");
+        }
+        w.desired_px = w
+            .truth_points
+            .iter()
+            .map(|p| self.truth_camera.project(&(self.c_t_o_goal * p)))
+            .collect::<Option<Vec<_>>>()
+            .expect("goal view projects");
+        w
+    }
+
+    /// `count` synthetic object points on the plane z = 0 of the object
+    /// frame (the conrod's top face): candidates on a 5 mm grid that stay
+    /// 60 px inside the image at the start and at the taught view and 8 mm
+    /// from every conrod point, picked farthest-first (each the candidate
+    /// farthest from every point chosen so far), so they spread over the
+    /// visible part of the object.
+    fn extra_points(&self, count: usize) -> Vec<Point3<f64>> {
+        let start_c_t_o = self
+            .arm
+            .camera_pose(&self.q_start, &self.truth_e_t_c)
+            .inverse()
+            * self.truth_b_t_o;
+        let cam = &self.truth_camera;
+        let inside = |c_t_o: &Isometry3<f64>, p: &Point3<f64>| {
+            let m = 60.0;
+            cam.project(&(c_t_o * p)).is_some_and(|[u, v]| {
+                u > m
+                    && v > m
+                    && u < f64::from(cam.width_px) - m
+                    && v < f64::from(cam.height_px) - m
+            })
+        };
+        let mut chosen: Vec<Point3<f64>> = self.truth_points.clone();
+        let mut candidates: Vec<Point3<f64>> = (-10..=30)
+            .flat_map(|i| {
+                (-16..=16)
+                    .map(move |j| Point3::new(0.005 * f64::from(i), 0.005 * f64::from(j), 0.0))
+            })
+            .filter(|p| {
+                inside(&self.c_t_o_goal, p)
+                    && inside(&start_c_t_o, p)
+                    && chosen.iter().all(|c| (c - p).norm() >= 0.008)
+            })
+            .collect();
+        let mut extra = Vec::with_capacity(count);
+        while extra.len() < count {
+            let gap = |p: &Point3<f64>| {
+                chosen
+                    .iter()
+                    .map(|c| (c - p).norm())
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let k = (0..candidates.len())
+                .max_by(|&a, &b| gap(&candidates[a]).total_cmp(&gap(&candidates[b])))
+                .expect("enough visible candidate points");
+            let p = candidates.swap_remove(k);
+            chosen.push(p);
+            extra.push(p);
+        }
+        extra
     }
 
     /// The real camera's view of the real object at q.
@@ -94,7 +199,7 @@ impl World {
             .collect()
     }
 
-    /// The refreshed model pose of DESIGN §8, bTo = bTe(q) eTc_model cTo, with
+    /// The refreshed model pose of docs/DESIGN.md §9 (controllers), bTo = bTe(q) eTc_model cTo, with
     /// a perfect observer's cTo.
     fn refreshed_b_t_o(&self, q: &JointVector) -> Isometry3<f64> {
         let c_t_o = self.arm.camera_pose(q, &self.truth_e_t_c).inverse() * self.truth_b_t_o;
@@ -115,6 +220,7 @@ struct Variant {
     pose: Pose,
     dcc: bool,
     sqp_iterations: u32,
+    horizon_np: u32,
 }
 
 /// What one or more runs of a variant did, besides the step times.
@@ -133,6 +239,7 @@ struct Stats {
 fn run(world: &World, v: Variant, samples_ns: &mut Vec<u64>, stats: &mut Stats) {
     let cfg = common::config::MpcConfig {
         sqp_max_iterations: v.sqp_iterations,
+        horizon_np: v.horizon_np,
         ..Default::default()
     };
     let mut ctrl = MpcController::new(&cfg, world.model.clone(), world.qd_max)
@@ -305,6 +412,7 @@ fn main() {
         pose: Pose::Refreshed,
         dcc: false,
         sqp_iterations: 3,
+        horizon_np: 10,
     };
     let dcc = Variant {
         name: "conrod, refreshed pose, DCC box",
@@ -340,4 +448,97 @@ fn main() {
     }
     phase_breakdown(&world, base);
     phase_breakdown(&world, dcc);
+    sweep(&world, base);
+    phase_breakdown(
+        &world.with_features(32),
+        Variant {
+            name: "conrod + 22 points, refreshed pose, Np 40",
+            horizon_np: 40,
+            ..base
+        },
+    );
+}
+
+/// The cost sweep: every step of `REPEATS` closed-loop runs per size point.
+/// The runs differ with Np and n, so each line also gives the mean accepted
+/// SQP iterations, the share of steps with a binding FOV row and the final
+/// RMS error of the last run.
+fn sweep(world: &World, base: Variant) {
+    println!("cost sweep (refreshed pose, Nc 1, at most 3 SQP its):");
+    for n in SWEEP_FEATURES {
+        let w = world.with_features(n);
+        for np in SWEEP_NP {
+            let v = Variant {
+                horizon_np: np,
+                ..base
+            };
+            let mut samples = Vec::with_capacity(STEPS * REPEATS);
+            let mut stats = Stats::default();
+            for _ in 0..REPEATS {
+                run(&w, v, &mut samples, &mut stats);
+            }
+            let steps = samples.len() as f64;
+            let its = &stats.iterations;
+            let mean_its = f64::from(its[1] + 2 * its[2] + 3 * its[3]) / steps;
+            let line = Summary::of(&mut samples).bench_line(
+                &format!("step Np {np:>2}, {n:>2} features"),
+                1e6,
+                "ms",
+                3,
+            );
+            println!(
+                "{line}; SQP its {mean_its:.2}, FOV {:.0} %, final RMS {:.2} px",
+                100.0 * f64::from(stats.fov) / steps,
+                stats.rms_px.last().copied().unwrap_or(f64::NAN)
+            );
+        }
+    }
+    println!("fixed work (cold step at the start, 1 SQP it, refreshed pose):");
+    for n in SWEEP_FEATURES {
+        let w = world.with_features(n);
+        for np in SWEEP_NP {
+            let mut samples = cold_steps(&w, np);
+            println!(
+                "{}",
+                Summary::of(&mut samples).bench_line(
+                    &format!("cold step Np {np:>2}, {n:>2} features"),
+                    1e6,
+                    "ms",
+                    3
+                )
+            );
+        }
+    }
+}
+
+/// [`COLD_STEPS`] times the same step: q_start, no previous plan, one SQP
+/// iteration (one linearisation, one QP, one line search).
+fn cold_steps(world: &World, horizon_np: u32) -> Vec<u64> {
+    let cfg = common::config::MpcConfig {
+        sqp_max_iterations: 1,
+        horizon_np,
+        ..Default::default()
+    };
+    let mut ctrl = MpcController::new(&cfg, world.model.clone(), world.qd_max)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let q = world.q_start;
+    let measured = world.measure(&q);
+    let b_t_o = world.refreshed_b_t_o(&q);
+    let inputs = StepInputs {
+        q_rad: q,
+        measured_px: &measured,
+        desired_px: &world.desired_px,
+        b_t_o: &b_t_o,
+        extra_bounds: None,
+        deadline_passed: None,
+    };
+    let mut samples = Vec::with_capacity(COLD_STEPS);
+    for _ in 0..COLD_STEPS {
+        ctrl.reset();
+        let t0 = Instant::now();
+        let out = ctrl.step(black_box(&inputs));
+        samples.push(t0.elapsed().as_nanos() as u64);
+        black_box(out.unwrap_or_else(|e| panic!("step: {e}")));
+    }
+    samples
 }
