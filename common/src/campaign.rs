@@ -173,7 +173,8 @@ fn percentiles(mut values: Vec<f64>) -> Option<TimeStats> {
         return None;
     }
     values.sort_by(f64::total_cmp);
-    let rank = |p: f64| values[((p * values.len() as f64).ceil() as usize).clamp(1, values.len()) - 1];
+    let rank =
+        |p: f64| values[((p * values.len() as f64).ceil() as usize).clamp(1, values.len()) - 1];
     Some(TimeStats {
         p50: rank(0.5),
         p90: rank(0.9),
@@ -214,7 +215,11 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 pub fn markdown(c: &Campaign) -> String {
     let t = &c.totals;
     let mut out = String::new();
-    let _ = writeln!(out, "# Campaign: {} x {}, perturbation {}, seed {}\n", c.scenario, t.runs, c.perturbation, c.seed);
+    let _ = writeln!(
+        out,
+        "# Campaign: {} x {}, perturbation {}, seed {}\n",
+        c.scenario, t.runs, c.perturbation, c.seed
+    );
     if !c.run_options.is_empty() {
         let _ = writeln!(out, "Run options: `{}`\n", c.run_options.join(" "));
     }
@@ -222,9 +227,17 @@ pub fn markdown(c: &Campaign) -> String {
         out.push_str("Interrupted (Ctrl-C) after the last run listed.\n\n");
     }
     let times = |s: &Option<TimeStats>, unit: &str| {
-        s.map_or("-".to_string(), |s| format!("p50 {:.2}{unit}, p90 {:.2}{unit}, max {:.2}{unit}", s.p50, s.p90, s.max))
+        s.map_or("-".to_string(), |s| {
+            format!(
+                "p50 {:.2}{unit}, p90 {:.2}{unit}, max {:.2}{unit}",
+                s.p50, s.p90, s.max
+            )
+        })
     };
-    let _ = writeln!(out, "| runs | converged | stopped (reason) | teach failures | failed | collisions | limit violations | FOV exits | commands rejected | time to converge | convergence ratio | verdict |");
+    let _ = writeln!(
+        out,
+        "| runs | converged | stopped (reason) | teach failures | failed | collisions | limit violations | FOV exits | commands rejected | time to converge | convergence ratio | verdict |"
+    );
     let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     let _ = writeln!(
         out,
@@ -242,8 +255,14 @@ pub fn markdown(c: &Campaign) -> String {
         times(&t.convergence_ratio, ""),
         if t.passed { "pass" } else { "FAIL" }
     );
-    let _ = writeln!(out, "| # | seed | dxyz (mm) | dzyx (deg) | outcome | time (s) | bound (s) | ratio | final RMS (px) | min clearance (mm) | limits | FOV exits | rejected | pipeline p99 (ms) | reason |");
-    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        out,
+        "| # | seed | dxyz (mm) | dzyx (deg) | outcome | time (s) | bound (s) | ratio | final RMS (px) | min clearance (mm) | limits | FOV exits | rejected | pipeline p99 (ms) | reason |"
+    );
+    let _ = writeln!(
+        out,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for r in &c.runs {
         let p = &r.perturbation;
         let _ = writeln!(

@@ -79,6 +79,37 @@ impl Summary {
     }
 }
 
+/// Restricts the calling thread (and the threads and children it creates
+/// afterwards) to the CPUs in `cpus`. Errors name the CPUs and why.
+pub fn set_cpu_affinity(cpus: &[usize]) -> Result<(), String> {
+    let online = std::thread::available_parallelism().map_or(1, usize::from);
+    if cpus.is_empty() {
+        return Err("no CPU to run on".into());
+    }
+    if let Some(bad) = cpus.iter().find(|&&c| c >= libc::CPU_SETSIZE as usize) {
+        return Err(format!(
+            "CPU {bad} does not exist (this machine has CPUs 0..{online})"
+        ));
+    }
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET with in-range
+    // indices and sched_setaffinity on this thread are plain libc calls.
+    let rc = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for &c in cpus {
+            libc::CPU_SET(c, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "cannot run on CPUs {cpus:?}: {} (this machine has CPUs 0..{online})",
+            std::io::Error::last_os_error()
+        ))
+    }
+}
+
 /// What [`try_enable_realtime`] achieved; never required to run.
 #[derive(Debug, Clone, Default)]
 pub struct RealtimeReport {

@@ -24,7 +24,14 @@ fn thesis_perturbations_have_the_thesis_spread() {
         let mean = samples.iter().map(f).sum::<f64>() / n as f64;
         (samples.iter().map(|p| (f(p) - mean).powi(2)).sum::<f64>() / n as f64).sqrt()
     };
-    let want = [0.025 / 3.0, 0.025 / 3.0, 0.05 / 3.0, 20.0 / 3.0, 20.0 / 3.0, 10.0 / 3.0];
+    let want = [
+        0.025 / 3.0,
+        0.025 / 3.0,
+        0.05 / 3.0,
+        20.0 / 3.0,
+        20.0 / 3.0,
+        10.0 / 3.0,
+    ];
     let got = [
         sd(&|p| p.dxyz_m[0]),
         sd(&|p| p.dxyz_m[1]),
@@ -58,7 +65,10 @@ fn a_perturbation_is_applied_in_the_frame_of_the_pose() {
     let want = base * d;
     assert!((got.translation.vector - want.translation.vector).norm() < 1e-12);
     assert!(got.rotation.angle_to(&want.rotation) < 1e-12);
-    assert_eq!(Perturbation::NONE.apply(&pose).map(|q| q.xyz_m), Ok(pose.xyz_m));
+    assert_eq!(
+        Perturbation::NONE.apply(&pose).map(|q| q.xyz_m),
+        Ok(pose.xyz_m)
+    );
 }
 
 fn run(index: usize, outcome: Outcome, time_s: Option<f64>, collision: bool) -> CampaignRun {
@@ -92,7 +102,10 @@ fn totals_count_outcomes_and_pass_only_without_failures_collisions_or_violations
     runs.push(run(11, Outcome::Stopped, None, false));
     runs.push(run(12, Outcome::TeachFailed, None, false));
     let t = totals(&runs);
-    assert_eq!((t.runs, t.converged, t.stopped_with_reason, t.teach_failures), (12, 10, 2, 1));
+    assert_eq!(
+        (t.runs, t.converged, t.stopped_with_reason, t.teach_failures),
+        (12, 10, 2, 1)
+    );
     let times = t.time_to_converge_s.expect("converged runs");
     assert_eq!((times.p50, times.p90, times.max), (5.0, 9.0, 10.0));
     assert!(t.passed);
@@ -106,7 +119,10 @@ fn totals_count_outcomes_and_pass_only_without_failures_collisions_or_violations
 
 #[test]
 fn the_table_has_the_totals_and_a_row_per_run() {
-    let runs = vec![run(1, Outcome::Converged, Some(6.5), false), run(2, Outcome::Stopped, None, false)];
+    let runs = vec![
+        run(1, Outcome::Converged, Some(6.5), false),
+        run(2, Outcome::Stopped, None, false),
+    ];
     let c = Campaign {
         scenario: "conrod".into(),
         perturbation: "thesis-6.7.4".into(),
@@ -120,5 +136,8 @@ fn the_table_has_the_totals_and_a_row_per_run() {
     assert!(md.contains("| 2 | 1 | 1 | 0 | 0 | 0 | 0 | 0 | 0 |"), "{md}");
     assert!(md.contains("| 1 | 1 | 0.0, 0.0, 0.0 |"), "{md}");
     assert!(md.contains("`--replace mpc=ibvs`"));
-    assert_eq!(md.lines().filter(|l| l.starts_with("| ")).count(), 2 + 1 + 2);
+    assert_eq!(
+        md.lines().filter(|l| l.starts_with("| ")).count(),
+        2 + 1 + 2
+    );
 }

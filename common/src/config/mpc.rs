@@ -7,14 +7,32 @@ use serde::{Deserialize, Serialize};
 use super::ConfigError;
 use super::validate::Checker;
 
+/// Named tunings of the horizon and weights (`[model.mpc] tuning`).
+///
+/// - `thesis-6.9.1`: the experiment of thesis 6.9.1, Np = 10, Nc = 1,
+///   dt = 0.1 s, Q = I, W = 10 000 I. Slow near the goal: W dominates the
+///   weak image directions, so the last pixels take seconds each.
+/// - `cavs`: Np = 5, W = 100 I (Nc, dt, Q as in 6.9.1). The shorter horizon
+///   shortens the closed loop's time constant from about 0.7 s to 0.37 s
+///   (with Nc = 1 the planned velocity is held over the horizon, so the loop
+///   gain is sum(i) / (dt sum(i^2))), and the small W no longer slows the
+///   weak directions; the motion itself stays bounded by the hard velocity
+///   and acceleration limits.
+pub const TUNINGS: &[&str] = &["cavs", "thesis-6.9.1"];
+
+/// A file without `tuning` keeps the thesis's values.
+pub const DEFAULT_TUNING: &str = "thesis-6.9.1";
+
 /// MPC visual servo controller tuning ([model.mpc], thesis 6.4, 6.9.1).
 ///
-/// Defaults are the experiment values of 6.9.1 (Np = 10, Nc = 1,
-/// dt = 0.1 s, Q = I, W = 10 000 I); the 6.5 simulation used Np = 5,
-/// dt = 10 ms and W = 2 500 I.
+/// `tuning` names a preset of the horizon and weights ([`TUNINGS`]); keys
+/// given in the file refine it. [`Default`] is the `thesis-6.9.1` preset;
+/// the 6.5 simulation used Np = 5, dt = 10 ms and W = 2 500 I.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "MpcFile")]
 pub struct MpcConfig {
+    /// The preset the horizon and weights started from ([`TUNINGS`]).
+    pub tuning: String,
     /// Prediction horizon Np (eq. 6.24): predicted steps q(1|k)..q(Np|k).
     pub horizon_np: u32,
     /// Control horizon Nc <= Np: free joint positions q(1|k)..q(Nc|k); past
@@ -45,9 +63,73 @@ pub struct MpcConfig {
     pub vision_timeout_s: f64,
 }
 
+/// `[model.mpc]` as written: every key optional, filled from the preset.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct MpcFile {
+    tuning: Option<String>,
+    horizon_np: Option<u32>,
+    horizon_nc: Option<u32>,
+    dt_s: Option<f64>,
+    q_weight: Option<f64>,
+    w_weight: Option<f64>,
+    sqp_max_iterations: Option<u32>,
+    fov_margin_px: Option<f64>,
+    fov_slack_penalty: Option<f64>,
+    convergence_rms_px: Option<f64>,
+    convergence_hold_s: Option<f64>,
+    refresh_pose_from_observer: Option<bool>,
+    vision_timeout_s: Option<f64>,
+}
+
+impl TryFrom<MpcFile> for MpcConfig {
+    type Error = String;
+
+    fn try_from(f: MpcFile) -> Result<Self, String> {
+        let base = MpcConfig::preset(f.tuning.as_deref().unwrap_or(DEFAULT_TUNING))?;
+        Ok(MpcConfig {
+            tuning: base.tuning,
+            horizon_np: f.horizon_np.unwrap_or(base.horizon_np),
+            horizon_nc: f.horizon_nc.unwrap_or(base.horizon_nc),
+            dt_s: f.dt_s.unwrap_or(base.dt_s),
+            q_weight: f.q_weight.unwrap_or(base.q_weight),
+            w_weight: f.w_weight.unwrap_or(base.w_weight),
+            sqp_max_iterations: f.sqp_max_iterations.unwrap_or(base.sqp_max_iterations),
+            fov_margin_px: f.fov_margin_px.unwrap_or(base.fov_margin_px),
+            fov_slack_penalty: f.fov_slack_penalty.unwrap_or(base.fov_slack_penalty),
+            convergence_rms_px: f.convergence_rms_px.unwrap_or(base.convergence_rms_px),
+            convergence_hold_s: f.convergence_hold_s.unwrap_or(base.convergence_hold_s),
+            refresh_pose_from_observer: f
+                .refresh_pose_from_observer
+                .unwrap_or(base.refresh_pose_from_observer),
+            vision_timeout_s: f.vision_timeout_s.unwrap_or(base.vision_timeout_s),
+        })
+    }
+}
+
+impl MpcConfig {
+    /// The preset `name` (see [`TUNINGS`]).
+    pub fn preset(name: &str) -> Result<MpcConfig, String> {
+        match name {
+            "thesis-6.9.1" => Ok(MpcConfig::default()),
+            "cavs" => Ok(MpcConfig {
+                tuning: "cavs".into(),
+                horizon_np: 5,
+                w_weight: 100.0,
+                ..MpcConfig::default()
+            }),
+            other => Err(format!(
+                "key `tuning`: unknown tuning `{other}`, expected one of {}",
+                TUNINGS.join(", ")
+            )),
+        }
+    }
+}
+
 impl Default for MpcConfig {
     fn default() -> Self {
         MpcConfig {
+            tuning: "thesis-6.9.1".into(),
             horizon_np: 10,
             horizon_nc: 1,
             dt_s: 0.1,
@@ -140,6 +222,26 @@ mod tests {
         let parsed: MpcConfig = toml::from_str(text).expect("parses");
         assert_eq!(parsed, d);
         assert!(toml::from_str::<MpcConfig>(&format!("{text}bogus = 1\n")).is_err());
+        let back: MpcConfig =
+            toml::from_str(&toml::to_string(&d).expect("encodes")).expect("parses");
+        assert_eq!(back, d);
+    }
+
+    #[test]
+    fn a_named_tuning_fills_the_horizon_and_weights_and_keys_refine_it() {
+        let cavs: MpcConfig = toml::from_str("tuning = \"cavs\"\n").expect("parses");
+        assert_eq!((cavs.horizon_np, cavs.w_weight, cavs.dt_s), (5, 100.0, 0.1));
+        let refined: MpcConfig =
+            toml::from_str("tuning = \"cavs\"\nw_weight = 50.0\n").expect("parses");
+        assert_eq!((refined.horizon_np, refined.w_weight), (5, 50.0));
+        let thesis: MpcConfig = toml::from_str("").expect("parses");
+        assert_eq!(thesis, MpcConfig::default());
+        assert_eq!((thesis.horizon_np, thesis.w_weight), (10, 10_000.0));
+        let e = toml::from_str::<MpcConfig>("tuning = \"fast\"\n").expect_err("unknown");
+        assert!(
+            e.to_string().contains("expected one of cavs, thesis-6.9.1"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -82,6 +82,11 @@ pub struct JointServerConfig {
     pub max_segment_s: f64,
     /// SCHED_FIFO priority to ask for (1-99), 0 to not try. Never required.
     pub realtime_priority: i32,
+    /// Optional: the CPU the joint server's loop is pinned to; the launcher
+    /// then starts every other process on the remaining CPUs, so nothing else
+    /// wakes on the loop's core (README "Joint loop"). Absent: no pinning.
+    #[serde(default)]
+    pub cpu_affinity: Option<usize>,
     /// Per-joint PID gains of the drive controller: N m/rad, N m/(rad s), N m s/rad.
     pub kp: Joints,
     pub ki: Joints,

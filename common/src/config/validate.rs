@@ -229,6 +229,18 @@ impl Scenario {
                 ),
             )?;
         }
+        if let Some(cpu) = js.cpu_affinity {
+            let online = std::thread::available_parallelism().map_or(1, usize::from);
+            if cpu >= online || online < 2 {
+                c.fail(
+                    "joint_server.cpu_affinity",
+                    format!(
+                        "CPU {cpu}: expected one of 0..{online}, on a machine with at least 2 CPUs \
+                         (the other processes need one)"
+                    ),
+                )?;
+            }
+        }
         c.each("joint_server.kp", &js.kp, 0.0, 1e7, false)?;
         c.each("joint_server.ki", &js.ki, 0.0, 1e8, false)?;
         c.each("joint_server.kd", &js.kd, 0.0, 1e6, false)?;

@@ -120,6 +120,15 @@ fn main() {
         .status_reporter(period_ns)
         .unwrap_or_else(|e| fatal("joint-server", e));
 
+    if let Some(cpu) = scenario.joint_server.cpu_affinity {
+        match common::timing::set_cpu_affinity(&[cpu]) {
+            Ok(()) => tracing::info!("loop pinned to CPU {cpu} (joint_server.cpu_affinity)"),
+            Err(e) => fatal(
+                "joint-server",
+                format!("joint_server.cpu_affinity = {cpu}: {e}"),
+            ),
+        }
+    }
     let priority = scenario.joint_server.realtime_priority;
     let realtime = if args.no_realtime || priority == 0 {
         tracing::info!("real-time setup not requested");

@@ -28,6 +28,8 @@ pub struct CampaignPlan<'a> {
     pub perturb: &'a str,
     /// Options every run gets (`--pipeline P`, `--replace A=B`, ...).
     pub run_options: Vec<String>,
+    /// `--set` edits, applied to every run's perturbed scenario copy.
+    pub settings: &'a [(String, String)],
     pub bin_dir: &'a Path,
 }
 
@@ -69,7 +71,19 @@ pub fn run(plan: &CampaignPlan) -> i32 {
             }
         };
         let scenario_copy = dir.join(format!("{name}-scenario.toml"));
-        if let Err(e) = write_perturbed(&table, &truth_pose, &perturbation, &scenario_copy) {
+        let written = write_perturbed(
+            &table,
+            &truth_pose,
+            &perturbation,
+            plan.settings,
+            &scenario_copy,
+        )
+        .and_then(|()| {
+            common::config::Scenario::load(&scenario_copy)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        });
+        if let Err(e) = written {
             eprintln!("run.sh campaign: {e}");
             return 2;
         }
@@ -105,13 +119,25 @@ pub fn run(plan: &CampaignPlan) -> i32 {
             break;
         }
     }
-    let scenario_name = plan.scenario.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let scenario_name = plan
+        .scenario
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
     let totals = campaign::totals(&runs);
     let result = Campaign {
         scenario: scenario_name,
         perturbation: plan.perturb.to_string(),
         seed: plan.seed,
-        run_options: plan.run_options.clone(),
+        run_options: plan
+            .run_options
+            .iter()
+            .cloned()
+            .chain(
+                plan.settings
+                    .iter()
+                    .flat_map(|(k, v)| ["--set".to_string(), format!("{k}={v}")]),
+            )
+            .collect(),
         interrupted,
         runs,
         totals,
@@ -124,7 +150,11 @@ pub fn run(plan: &CampaignPlan) -> i32 {
     print!("{}", campaign::markdown(&result));
     println!("campaign: {}", dir.join(CAMPAIGN_TABLE_FILE).display());
     if interrupted {
-        eprintln!("campaign interrupted after {} of {} runs", result.runs.len(), plan.runs);
+        eprintln!(
+            "campaign interrupted after {} of {} runs",
+            result.runs.len(),
+            plan.runs
+        );
         130
     } else if result.totals.passed {
         println!("campaign passed");
@@ -138,7 +168,9 @@ pub fn run(plan: &CampaignPlan) -> i32 {
 /// The scenario as a TOML table and its `[truth] object_pose`.
 fn load_scenario_table(path: &Path) -> Result<(toml::Table, PoseSpec), String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let table: toml::Table = text.parse().map_err(|e| format!("{}: {e}", path.display()))?;
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     let pose = table
         .get("truth")
         .and_then(|t| t.get("object_pose"))
@@ -153,19 +185,24 @@ fn write_perturbed(
     table: &toml::Table,
     truth_pose: &PoseSpec,
     perturbation: &Perturbation,
+    settings: &[(String, String)],
     out: &Path,
 ) -> Result<(), String> {
     let pose = perturbation.apply(truth_pose)?;
     let mut table = table.clone();
+    crate::overrides::apply(&mut table, settings)?;
     let value = toml::Value::try_from(&pose).map_err(|e| format!("cannot encode a pose: {e}"))?;
     if let Some(truth) = table.get_mut("truth").and_then(toml::Value::as_table_mut) {
         truth.insert("object_pose".into(), value);
     }
     let text = toml::to_string(&table).map_err(|e| format!("cannot encode the scenario: {e}"))?;
-    let header = format!(
+    let mut header = format!(
         "# Campaign copy: [truth] object_pose perturbed by dxyz_m = {:?}, dzyx_deg = {:?}\n",
         perturbation.dxyz_m, perturbation.dzyx_deg
     );
+    for (k, v) in settings {
+        header.push_str(&format!("# --set {k}={v}\n"));
+    }
     std::fs::write(out, header + &text).map_err(|e| format!("{}: {e}", out.display()))
 }
 
@@ -181,8 +218,11 @@ fn run_one(
 ) -> Result<ExitStatus, String> {
     use std::os::unix::process::CommandExt;
     let log_path = dir.join(format!("{name}.log"));
-    let log = std::fs::File::create(&log_path).map_err(|e| format!("{}: {e}", log_path.display()))?;
-    let err = log.try_clone().map_err(|e| format!("{}: {e}", log_path.display()))?;
+    let log =
+        std::fs::File::create(&log_path).map_err(|e| format!("{}: {e}", log_path.display()))?;
+    let err = log
+        .try_clone()
+        .map_err(|e| format!("{}: {e}", log_path.display()))?;
     let mut child: Child = Command::new(launcher)
         .arg("run")
         .arg("--scenario")
@@ -200,7 +240,10 @@ fn run_one(
         .map_err(|e| format!("cannot start {}: {e}", launcher.display()))?;
     let mut warned = *stop_after;
     loop {
-        if let Some(status) = child.try_wait().map_err(|e| format!("waiting for a run: {e}"))? {
+        if let Some(status) = child
+            .try_wait()
+            .map_err(|e| format!("waiting for a run: {e}"))?
+        {
             return Ok(status);
         }
         if take_shutdown_request() {
@@ -315,7 +358,8 @@ fn describe(r: &CampaignRun) -> String {
 
 fn write_files(dir: &Path, c: &Campaign) -> Result<(), String> {
     let json = dir.join(CAMPAIGN_FILE);
-    let text = serde_json::to_string_pretty(c).map_err(|e| format!("cannot encode the campaign: {e}"))?;
+    let text =
+        serde_json::to_string_pretty(c).map_err(|e| format!("cannot encode the campaign: {e}"))?;
     std::fs::write(&json, text + "\n").map_err(|e| format!("{}: {e}", json.display()))?;
     let md = dir.join(CAMPAIGN_TABLE_FILE);
     std::fs::write(&md, campaign::markdown(c)).map_err(|e| format!("{}: {e}", md.display()))
@@ -325,7 +369,12 @@ fn write_files(dir: &Path, c: &Campaign) -> Result<(), String> {
 /// failing plot is said, but does not fail the campaign.
 fn plot(bin_dir: &Path, dir: &Path) {
     let binary = bin_dir.join("report");
-    match Command::new(&binary).arg("--quiet").arg("--campaign").arg(dir).status() {
+    match Command::new(&binary)
+        .arg("--quiet")
+        .arg("--campaign")
+        .arg(dir)
+        .status()
+    {
         Ok(s) if s.success() => println!("plot:     {}", dir.join("campaign.png").display()),
         Ok(s) => eprintln!("run.sh campaign: {} exited with {s}", binary.display()),
         Err(e) => eprintln!("run.sh campaign: cannot run {}: {e}", binary.display()),

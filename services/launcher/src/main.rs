@@ -3,6 +3,7 @@
 //! `runs/<stamp>/<process>.log`, and stops everything when the run ends.
 
 mod campaign;
+mod overrides;
 mod pipeline;
 mod supervise;
 mod teach;
@@ -66,6 +67,11 @@ struct Args {
         global = true
     )]
     reference_q: Option<Vec<f64>>,
+    /// Edit the run's scenario copy: KEY is a dotted path, VALUE a TOML value
+    /// or a word, e.g. `--set model.mpc.tuning=thesis-6.9.1`. Repeatable; the
+    /// edited scenario is validated like the file.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = overrides::parse_setting, global = true)]
+    set: Vec<(String, String)>,
     /// Print the resolved process list and exit.
     #[arg(long, global = true)]
     dry_run: bool,
@@ -143,6 +149,7 @@ fn main() {
             seed: *seed,
             perturb,
             run_options: pass_through_options(&args),
+            settings: &args.set,
             bin_dir: &bin_dir,
         };
         std::process::exit(campaign::run(&plan));
@@ -158,11 +165,22 @@ fn main() {
     };
     let scenario_copy = run_dir.join("scenario.toml");
     copy_or_die(&args.scenario, &scenario_copy);
+    if let Err(e) = overrides::apply_to_file(&scenario_copy, &args.set) {
+        eprintln!("run.sh: {e}");
+        std::process::exit(2);
+    }
+    if !args.set.is_empty() {
+        Scenario::load_or_exit(&scenario_copy);
+    }
     copy_or_die(&args.pipeline, &run_dir.join("pipeline.toml"));
+    let joint_server_cpu = Scenario::load_or_exit(&scenario_copy)
+        .joint_server
+        .cpu_affinity;
     let ctx = RunContext {
         ns: &ns,
         scenario: &scenario_copy,
         run_dir: &run_dir,
+        joint_server_cpu,
     };
 
     let reference_q: Option<common::msg::Joints> = match &args.reference_q {
@@ -330,10 +348,16 @@ fn pass_through_options(args: &Args) -> Vec<String> {
 fn make_named_run_dir(base: &Path, name: &str) -> PathBuf {
     let dir = base.join(name);
     if dir.exists() {
-        fatal("launcher", format!("run directory {} exists already", dir.display()));
+        fatal(
+            "launcher",
+            format!("run directory {} exists already", dir.display()),
+        );
     }
     if let Err(e) = std::fs::create_dir_all(&dir) {
-        fatal("launcher", format!("cannot create run directory {}: {e}", dir.display()));
+        fatal(
+            "launcher",
+            format!("cannot create run directory {}: {e}", dir.display()),
+        );
     }
     dir
 }

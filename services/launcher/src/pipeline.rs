@@ -97,6 +97,9 @@ pub struct RunContext<'a> {
     pub ns: &'a str,
     pub scenario: &'a Path,
     pub run_dir: &'a Path,
+    /// `joint_server.cpu_affinity`: the CPU every process but the joint
+    /// server is kept off.
+    pub joint_server_cpu: Option<usize>,
 }
 
 impl Pipeline {
@@ -272,6 +275,7 @@ mod tests {
             ns: "n1",
             scenario: Path::new("s.toml"),
             run_dir: Path::new("runs/x"),
+            joint_server_cpu: None,
         };
         let args = p.processes[0].expanded_args(&ctx);
         assert!(args.iter().any(|a| a == "n1"), "{args:?}");

@@ -65,11 +65,39 @@ pub fn spawn_logged(
         .stdout(out)
         .stderr(err);
     std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+    if let Some(cpu) = ctx.joint_server_cpu.filter(|_| name != JOINT_SERVER) {
+        keep_off_cpu(&mut cmd, cpu);
+    }
     let child = cmd
         .spawn()
         .map_err(|e| format!("process `{name}`: cannot start {}: {e}", exe.display()))?;
     tracing::info!(process = %name, pid = child.id(), binary = %exe.display(), "started");
     Ok(child)
+}
+
+/// The pipeline entry whose loop `joint_server.cpu_affinity` pins.
+const JOINT_SERVER: &str = "joint-server";
+
+/// Starts `cmd` on every CPU but `cpu` (the joint server's).
+fn keep_off_cpu(cmd: &mut Command, cpu: usize) {
+    let online = std::thread::available_parallelism().map_or(1, usize::from);
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET with in-range
+    // indices only.
+    let set = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for c in (0..online.min(libc::CPU_SETSIZE as usize)).filter(|&c| c != cpu) {
+            libc::CPU_SET(c, &mut set);
+        }
+        set
+    };
+    // SAFETY: the closure runs between fork and exec and only makes the
+    // async-signal-safe sched_setaffinity syscall on a set built before.
+    unsafe {
+        std::os::unix::process::CommandExt::pre_exec(cmd, move || {
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+            Ok(())
+        });
+    }
 }
 
 fn spawn(spec: &ProcessSpec, ctx: &RunContext, bin_dir: &Path) -> Result<Running, String> {

@@ -40,7 +40,10 @@ pub fn report_campaign_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
     crate::render!(dir, CAMPAIGN_PLOT, (1200, 500), draw_campaign, &campaign)
 }
 
-fn draw_campaign<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Campaign) -> DrawResult<DB> {
+fn draw_campaign<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    c: &Campaign,
+) -> DrawResult<DB> {
     let title = format!(
         "Campaign {} x {} ({}, seed {})",
         c.scenario, c.totals.runs, c.perturbation, c.seed
@@ -74,7 +77,11 @@ fn outcome_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Campaign)
     let t = &c.totals;
     let bars = [
         ("converged", t.converged, color(2)),
-        ("stopped", t.stopped_with_reason - t.teach_failures, color(1)),
+        (
+            "stopped",
+            t.stopped_with_reason - t.teach_failures,
+            color(1),
+        ),
         ("teach failed", t.teach_failures, color(4)),
         ("failed", t.failed, color(3)),
         ("collisions", t.collisions, color(3)),

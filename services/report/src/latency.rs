@@ -62,8 +62,7 @@ pub fn latency<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData)
         ),
     ];
     let areas = root.split_evenly((3, 2));
-    for (i, (area, (name, unit, samples))) in areas.iter().zip(sets).enumerate()
-    {
+    for (i, (area, (name, unit, samples))) in areas.iter().zip(sets).enumerate() {
         let c = cdf(samples);
         draw_panel(
             area,

@@ -31,10 +31,8 @@ fn main() -> ExitCode {
     if let Some(dir) = &args.campaign {
         return match report::campaign::report_campaign_dir(dir) {
             Ok(files) => {
-                if !args.quiet {
-                    if let Some(first) = files.first() {
-                        println!("report: {}", first.display());
-                    }
+                if let Some(first) = files.first().filter(|_| !args.quiet) {
+                    println!("report: {}", first.display());
                 }
                 ExitCode::SUCCESS
             }
