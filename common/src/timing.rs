@@ -79,10 +79,19 @@ impl Summary {
     }
 }
 
+/// CPUs online on this machine (not only those this process may use: a
+/// process started off the joint server's core still validates its
+/// scenario against the machine).
+pub fn online_cpus() -> usize {
+    // SAFETY: sysconf has no preconditions.
+    let n = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
+    usize::try_from(n).ok().filter(|&n| n > 0).unwrap_or(1)
+}
+
 /// Restricts the calling thread (and the threads and children it creates
 /// afterwards) to the CPUs in `cpus`. Errors name the CPUs and why.
 pub fn set_cpu_affinity(cpus: &[usize]) -> Result<(), String> {
-    let online = std::thread::available_parallelism().map_or(1, usize::from);
+    let online = crate::timing::online_cpus();
     if cpus.is_empty() {
         return Err("no CPU to run on".into());
     }

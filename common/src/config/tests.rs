@@ -21,7 +21,7 @@ fn parse_edit(from: &str, to: &str) -> ConfigError {
 
 #[test]
 fn shipped_scenarios_load_and_validate() {
-    for name in ["conrod.toml", "sim65.toml"] {
+    for name in ["conrod.toml", "sim65.toml", "conrod-rough.toml"] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../config")
             .join(name);
@@ -80,4 +80,19 @@ fn out_of_range_values_name_key_and_range() {
 fn syntax_errors_report_the_line() {
     let e = Scenario::parse(Path::new("bad.toml"), "[scenario]\nname = \n").expect_err("bad");
     assert_eq!(e.line, Some(2), "{e}");
+}
+
+#[test]
+fn cpu_affinity_must_name_a_cpu_of_this_machine_and_tuning_a_preset() {
+    let e = parse_edit(
+        "realtime_priority = 80",
+        "realtime_priority = 80\ncpu_affinity = 4096",
+    );
+    assert_eq!(e.key, "joint_server.cpu_affinity", "{e}");
+    assert!(e.message.contains("expected one of 0.."), "{e}");
+    let e = parse_edit("tuning = \"cavs\"", "tuning = \"quick\"");
+    assert!(
+        e.to_string().contains("expected one of cavs, thesis-6.9.1"),
+        "{e}"
+    );
 }

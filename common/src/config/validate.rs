@@ -230,7 +230,7 @@ impl Scenario {
             )?;
         }
         if let Some(cpu) = js.cpu_affinity {
-            let online = std::thread::available_parallelism().map_or(1, usize::from);
+            let online = crate::timing::online_cpus();
             if cpu >= online || online < 2 {
                 c.fail(
                     "joint_server.cpu_affinity",

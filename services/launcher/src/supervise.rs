@@ -80,7 +80,7 @@ const JOINT_SERVER: &str = "joint-server";
 
 /// Starts `cmd` on every CPU but `cpu` (the joint server's).
 fn keep_off_cpu(cmd: &mut Command, cpu: usize) {
-    let online = std::thread::available_parallelism().map_or(1, usize::from);
+    let online = common::timing::online_cpus();
     // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET with in-range
     // indices only.
     let set = unsafe {
