@@ -82,7 +82,7 @@ fn closed_loop_processes_reject_bad_tuning_naming_file_and_key() {
     let dir = scratch("bad-mpc");
     let bad = scenario_variant(
         "conrod.toml",
-        &[("horizon_nc = 1", "horizon_nc = 11")],
+        &[("tuning = \"cavs\"", "tuning = \"cavs\"\nhorizon_nc = 11")],
         &dir,
         "nc_above_np.toml",
     );
