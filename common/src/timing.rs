@@ -88,6 +88,19 @@ pub fn online_cpus() -> usize {
     usize::try_from(n).ok().filter(|&n| n > 0).unwrap_or(1)
 }
 
+/// The CPU set holding `cpus` (indices past `CPU_SETSIZE` are left out).
+pub fn cpu_set(cpus: impl IntoIterator<Item = usize>) -> libc::cpu_set_t {
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET gets in-range
+    // indices only.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for c in cpus.into_iter().filter(|&c| c < libc::CPU_SETSIZE as usize) {
+            libc::CPU_SET(c, &mut set);
+        }
+        set
+    }
+}
+
 /// Restricts the calling thread (and the threads and children it creates
 /// afterwards) to the CPUs in `cpus`. Errors name the CPUs and why.
 pub fn set_cpu_affinity(cpus: &[usize]) -> Result<(), String> {
@@ -100,15 +113,9 @@ pub fn set_cpu_affinity(cpus: &[usize]) -> Result<(), String> {
             "CPU {bad} does not exist (this machine has CPUs 0..{online})"
         ));
     }
-    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET with in-range
-    // indices and sched_setaffinity on this thread are plain libc calls.
-    let rc = unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        for &c in cpus {
-            libc::CPU_SET(c, &mut set);
-        }
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
-    };
+    let set = cpu_set(cpus.iter().copied());
+    // SAFETY: sched_setaffinity on this thread with a valid set.
+    let rc = unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) };
     if rc == 0 {
         Ok(())
     } else {

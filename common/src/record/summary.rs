@@ -152,11 +152,6 @@ pub fn summarize(
             let (_, last) = record.features().last()?;
             rms_against_reference(last, reference?)
         });
-    let mut solve_ns: Vec<u64> = record
-        .control_status()
-        .map(|(_, c)| c.solve_ns)
-        .filter(|&ns| ns > 0)
-        .collect();
     let mut e2e_ns: Vec<u64> = record
         .joint_commands()
         .filter(|(_, c)| c.header.origin_ns != 0 && c.header.stamp_ns >= c.header.origin_ns)
@@ -198,7 +193,7 @@ pub fn summarize(
             &scenario.truth.object_points_m,
         ),
         features_lost_by_tracker: features_lost(record),
-        solve_time_ms: LatencyStats::from_ns(&mut solve_ns, 1e6),
+        solve_time_ms: stages.controller_law_ms,
         end_to_end_latency_ms: LatencyStats::from_ns(&mut e2e_ns, 1e6),
         joint_loop_lateness_us: LatencyStats::from_ns(&mut lateness_ns, 1e3),
         pipeline_latency_ms: stages.pipeline_ms,

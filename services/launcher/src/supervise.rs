@@ -80,16 +80,7 @@ const JOINT_SERVER: &str = "joint-server";
 
 /// Starts `cmd` on every CPU but `cpu` (the joint server's).
 fn keep_off_cpu(cmd: &mut Command, cpu: usize) {
-    let online = common::timing::online_cpus();
-    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET with in-range
-    // indices only.
-    let set = unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        for c in (0..online.min(libc::CPU_SETSIZE as usize)).filter(|&c| c != cpu) {
-            libc::CPU_SET(c, &mut set);
-        }
-        set
-    };
+    let set = common::timing::cpu_set((0..common::timing::online_cpus()).filter(|&c| c != cpu));
     // SAFETY: the closure runs between fork and exec and only makes the
     // async-signal-safe sched_setaffinity syscall on a set built before.
     unsafe {

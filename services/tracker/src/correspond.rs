@@ -117,14 +117,7 @@ pub fn correspond(
     let a = &best.assignment;
     let rms_px = (a.matched_px2 / a.matched() as f64).sqrt();
     let spread_px = best.transform.scale * spread(&points);
-    let max_px = config.max_residual_fraction * spread_px;
-    if rms_px > max_px {
-        return Err(CorrespondenceError::ResidualTooLarge {
-            rms_px,
-            max_px,
-            spread_px,
-        });
-    }
+    CorrespondenceError::check_residual(rms_px, spread_px, config.max_residual_fraction)?;
     let gate = best.gate_px;
     let fitted: Vec<[f64; 2]> = points.iter().map(|&p| best.transform.apply(p)).collect();
     let alternatives = [

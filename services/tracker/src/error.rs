@@ -87,6 +87,26 @@ pub enum CorrespondenceError {
     },
 }
 
+impl CorrespondenceError {
+    /// `ResidualTooLarge` when the matched RMS `rms_px` exceeds
+    /// `max_residual_fraction` of the fitted pattern's spread.
+    pub fn check_residual(
+        rms_px: f64,
+        spread_px: f64,
+        max_residual_fraction: f64,
+    ) -> Result<(), Self> {
+        let max_px = max_residual_fraction * spread_px;
+        if rms_px > max_px {
+            return Err(CorrespondenceError::ResidualTooLarge {
+                rms_px,
+                max_px,
+                spread_px,
+            });
+        }
+        Ok(())
+    }
+}
+
 /// "1, 4, 7".
 fn list(indices: &[usize]) -> String {
     let text: Vec<String> = indices.iter().map(|i| i.to_string()).collect();

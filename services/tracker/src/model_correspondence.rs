@@ -118,14 +118,7 @@ pub fn correspond_to_model(
     let rms_px = (a.matched_px2 / a.matched() as f64).sqrt();
     let fitted = problem.projected(&best.c_t_o);
     let spread_px = spread(&shown(&fitted));
-    let max_px = config.max_residual_fraction * spread_px;
-    if rms_px > max_px {
-        return Err(CorrespondenceError::ResidualTooLarge {
-            rms_px,
-            max_px,
-            spread_px,
-        });
-    }
+    CorrespondenceError::check_residual(rms_px, spread_px, config.max_residual_fraction)?;
     let ratio = unambiguous(&problem, &fitted, best, &candidates)?;
     Ok(ModelCorrespondence {
         matches: a.columns.clone(),
