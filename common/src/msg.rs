@@ -276,17 +276,30 @@ pub struct PoseEstimate {
     pub valid: u32,
 }
 
-/// Request on `{ns}/safety/collision`: is the planned motion collision free?
+/// Request on `{ns}/safety/collision`: is the planned motion collision free
+/// (`kind` = `PLAN`), or how much of a box centred on q_k is (`BOX`)?
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
 #[type_name("cavs::CollisionRequest")]
 #[repr(C)]
 pub struct CollisionRequest {
     pub header: Header,
     pub q_current_rad: Joints,
-    /// Number of used entries of `plan_rad`.
+    /// Number of used entries of `plan_rad` (`PLAN`; 0 for `BOX`).
     pub steps: u32,
-    pub _pad: u32,
+    /// [`collision_request_kind`] code.
+    pub kind: u32,
     pub plan_rad: [Joints; MAX_PLAN_STEPS],
+    /// `BOX`: the half widths h of the box [q_k - h, q_k + h] asked for, rad.
+    pub box_half_rad: Joints,
+}
+
+/// Codes of [`CollisionRequest::kind`].
+pub mod collision_request_kind {
+    /// Check the plan q_k -> q(1|k) -> ... (eq. 6.43, bisection 6.62).
+    pub const PLAN: u32 = 0;
+    /// Certify the box [q_k - s h, q_k + s h] with the largest s <= 1 the
+    /// distance at q_k allows: `FREE` when s = 1, `BOUNDED` when s < 1.
+    pub const BOX: u32 = 1;
 }
 
 /// Codes of [`CollisionResponse::verdict`].

@@ -18,7 +18,7 @@ use iceoryx2::node::CleanupState;
 use iceoryx2::prelude::*;
 
 pub use pubsub::{Publisher, Subscriber};
-pub use rpc::{Client, Server};
+pub use rpc::{Client, Pending, Server};
 pub use shutdown::{
     install_shutdown_handler, request_shutdown, shutdown_requested, take_shutdown_request,
 };

@@ -83,7 +83,12 @@ where
         origin_ns: u64,
         timeout: Duration,
     ) -> Result<R::Response, BusError> {
-        let err = |e: &dyn core::fmt::Debug| BusError::service(&self.service, format!("{e:?}"));
+        self.send(request, origin_ns)?.wait(timeout)
+    }
+
+    /// Sends `request` (its header is stamped here) without waiting: the
+    /// caller works on while the server answers, then [`Pending::wait`]s.
+    pub fn send(&self, request: &R::Request, origin_ns: u64) -> Result<Pending<'_, R>, BusError> {
         let mut request = *request;
         let seq = self.seq.get() + 1;
         let header = request.header_mut();
@@ -92,24 +97,54 @@ where
         header.stamp_ns = now_ns();
         self.seq.set(seq);
         // Old wake-ups belong to earlier calls.
-        self.response_event.try_wait(|_| {}).map_err(|e| err(&e))?;
-        let pending = self.port.send_copy(request).map_err(|e| err(&e))?;
-        self.request_event.notify().map_err(|e| err(&e))?;
+        self.response_event
+            .try_wait(|_| {})
+            .map_err(|e| self.error(&e))?;
+        let pending = self.port.send_copy(request).map_err(|e| self.error(&e))?;
+        self.request_event.notify().map_err(|e| self.error(&e))?;
+        Ok(Pending {
+            client: self,
+            pending,
+        })
+    }
+
+    fn error(&self, e: &dyn core::fmt::Debug) -> BusError {
+        BusError::service(&self.service, format!("{e:?}"))
+    }
+}
+
+/// A request on its way; [`Pending::wait`] for its answer.
+pub struct Pending<'c, R: Rpc> {
+    client: &'c Client<R>,
+    pending:
+        iceoryx2::pending_response::PendingResponse<ipc::Service, R::Request, (), R::Response, ()>,
+}
+
+impl<R: Rpc> Pending<'_, R>
+where
+    R::Request: Copy,
+    R::Response: Copy,
+{
+    /// Waits up to `timeout` (from now) for the first response.
+    pub fn wait(self, timeout: Duration) -> Result<R::Response, BusError> {
+        let client = self.client;
         let start = Instant::now();
         loop {
-            if let Some(response) = pending.receive().map_err(|e| err(&e))? {
+            if let Some(response) = self.pending.receive().map_err(|e| client.error(&e))? {
                 return Ok(*response.payload());
             }
             let left = timeout.saturating_sub(start.elapsed());
             if left.is_zero() {
                 return Err(BusError::Timeout {
-                    service: self.service.clone(),
+                    service: client.service.clone(),
                     timeout_ms: timeout.as_millis(),
                 });
             }
-            match self.response_event.timed_wait(|_| {}, left) {
+            // A wake-up of another pending request of this client (or a
+            // stale one) only costs one more look.
+            match client.response_event.timed_wait(|_| {}, left) {
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(err(&e)),
+                Err(e) => return Err(client.error(&e)),
             }
         }
     }

@@ -73,30 +73,39 @@ fn waiter_reports_which_input_fired_and_times_out_otherwise() {
     );
 }
 
-#[test]
-fn request_response_crosses_threads_with_its_own_nodes() {
-    let ns = unique_ns("rpc");
-    let server_ns = ns.clone();
+/// A collision server on its own thread and node that answers `count`
+/// requests with `answer`; returns once it is up.
+fn spawn_collision_server(
+    ns: &str,
+    count: usize,
+    answer: fn(&CollisionRequest) -> CollisionResponse,
+) -> thread::JoinHandle<()> {
+    let server_ns = ns.to_string();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let server = thread::spawn(move || {
         let bus = Bus::open(&server_ns, "server").expect("bus");
         let server = bus.server::<CollisionCheck>().expect("server");
         ready_tx.send(()).expect("ready");
         let mut served = 0;
-        while served < 3 {
+        while served < count {
             served += server
-                .serve_for(Duration::from_secs(2), |req: &CollisionRequest| {
-                    CollisionResponse {
-                        request_seq: req.header.seq,
-                        verdict: collision_verdict::BOUNDED,
-                        clearance_m: req.q_current_rad[0] * 2.0,
-                        ..Default::default()
-                    }
-                })
+                .serve_for(Duration::from_secs(2), answer)
                 .expect("serve");
         }
     });
     ready_rx.recv().expect("server up");
+    server
+}
+
+#[test]
+fn request_response_crosses_threads_with_its_own_nodes() {
+    let ns = unique_ns("rpc");
+    let server = spawn_collision_server(&ns, 3, |req| CollisionResponse {
+        request_seq: req.header.seq,
+        verdict: collision_verdict::BOUNDED,
+        clearance_m: req.q_current_rad[0] * 2.0,
+        ..Default::default()
+    });
     let bus = Bus::open(&ns, "client").expect("bus");
     let client = bus.client::<CollisionCheck>().expect("client");
     for i in 0..3 {
@@ -110,6 +119,36 @@ fn request_response_crosses_threads_with_its_own_nodes() {
         assert_eq!(resp.clearance_m, 2.0 * i as f64);
     }
     server.join().expect("server thread");
+}
+
+/// A request sent before other work is answered meanwhile and waited for
+/// afterwards; a request whose answer never comes times out on its own.
+#[test]
+fn a_sent_request_is_answered_while_the_client_works() {
+    let ns = unique_ns("rpcsend");
+    let server = spawn_collision_server(&ns, 1, |req| CollisionResponse {
+        request_seq: req.header.seq,
+        clearance_m: req.box_half_rad[0],
+        ..Default::default()
+    });
+    let bus = Bus::open(&ns, "client").expect("bus");
+    let client = bus.client::<CollisionCheck>().expect("client");
+    let req = CollisionRequest {
+        box_half_rad: [0.25; 6],
+        ..Default::default()
+    };
+    let pending = client.send(&req, 7).expect("send");
+    // The client's own work: the answer arrives meanwhile.
+    thread::sleep(Duration::from_millis(50));
+    let resp = pending.wait(Duration::from_secs(2)).expect("answer");
+    assert_eq!((resp.request_seq, resp.header.origin_ns), (1, 7));
+    assert_eq!(resp.clearance_m, 0.25);
+    server.join().expect("server thread");
+    let unanswered = client.send(&req, 8).expect("send");
+    let err = unanswered
+        .wait(Duration::from_millis(30))
+        .expect_err("server gone");
+    assert!(matches!(err, BusError::Timeout { .. }), "{err}");
 }
 
 #[test]

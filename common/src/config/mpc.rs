@@ -112,10 +112,14 @@ impl MpcConfig {
     pub fn preset(name: &str) -> Result<MpcConfig, String> {
         match name {
             "thesis-6.9.1" => Ok(MpcConfig::default()),
+            // Two SQP iterations: with the plan warm-started from the last
+            // frame a third changed the campaign spread by nothing while
+            // costing the controller a third of its time per frame.
             "cavs" => Ok(MpcConfig {
                 tuning: "cavs".into(),
                 horizon_np: 5,
                 w_weight: 100.0,
+                sqp_max_iterations: 2,
                 ..MpcConfig::default()
             }),
             other => Err(format!(
@@ -230,7 +234,15 @@ mod tests {
     #[test]
     fn a_named_tuning_fills_the_horizon_and_weights_and_keys_refine_it() {
         let cavs: MpcConfig = toml::from_str("tuning = \"cavs\"\n").expect("parses");
-        assert_eq!((cavs.horizon_np, cavs.w_weight, cavs.dt_s), (5, 100.0, 0.1));
+        assert_eq!(
+            (
+                cavs.horizon_np,
+                cavs.w_weight,
+                cavs.dt_s,
+                cavs.sqp_max_iterations
+            ),
+            (5, 100.0, 0.1, 2)
+        );
         let refined: MpcConfig =
             toml::from_str("tuning = \"cavs\"\nw_weight = 50.0\n").expect("parses");
         assert_eq!((refined.horizon_np, refined.w_weight), (5, 50.0));

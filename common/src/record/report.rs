@@ -152,7 +152,7 @@ impl RunSummary {
             ("  observer", st.observer_ms),
             ("  features transport", st.features_transport_ms),
             ("  controller law", st.controller_law_ms),
-            ("  collision round trip", st.collision_round_trip_ms),
+            ("  collision wait", st.collision_wait_ms),
             ("  controller total", st.controller_total_ms),
             ("  command transport", st.command_transport_ms),
         ] {

@@ -6,7 +6,7 @@
 //!
 //! ```text
 //! exposure -render-> image sent -image transport-> tracker -tracker-> features sent
-//!   -features transport-> controller -law + collision round trip-> command sent
+//!   -features transport-> controller -law + collision wait-> command sent
 //!   -command transport-> joint server takes it
 //! ```
 //!
@@ -36,8 +36,9 @@ pub struct StageLatency {
     pub features_transport_ms: Option<LatencyStats>,
     /// The control law's own time per step (`ControlStatus::solve_ns`).
     pub controller_law_ms: Option<LatencyStats>,
-    /// Collision request -> response (`ControlStatus::dcc_ns`), steps that asked.
-    pub collision_round_trip_ms: Option<LatencyStats>,
+    /// Time the controller waited for collision answers (`ControlStatus::dcc_ns`;
+    /// the box asked before solving is usually answered by then), steps that asked.
+    pub collision_wait_ms: Option<LatencyStats>,
     /// Controller received the features -> command published.
     pub controller_total_ms: Option<LatencyStats>,
     /// Command published -> the joint server took it from the bus.
@@ -64,7 +65,7 @@ pub struct StageSamples {
     pub observer: Vec<u64>,
     pub features_transport: Vec<u64>,
     pub controller_law: Vec<u64>,
-    pub collision_round_trip: Vec<u64>,
+    pub collision_wait: Vec<u64>,
     pub controller_total: Vec<u64>,
     pub command_transport: Vec<u64>,
     pub pipeline: Vec<u64>,
@@ -80,7 +81,7 @@ impl StageSamples {
             ("observer", &self.observer),
             ("features transport", &self.features_transport),
             ("controller law", &self.controller_law),
-            ("collision round trip", &self.collision_round_trip),
+            ("collision wait", &self.collision_wait),
             ("controller total", &self.controller_total),
             ("command transport", &self.command_transport),
             ("pipeline (image -> command)", &self.pipeline),
@@ -98,7 +99,7 @@ pub fn stage_latency(record: &Record) -> StageLatency {
         observer_ms: stats(s.observer),
         features_transport_ms: stats(s.features_transport),
         controller_law_ms: stats(s.controller_law),
-        collision_round_trip_ms: stats(s.collision_round_trip),
+        collision_wait_ms: stats(s.collision_wait),
         controller_total_ms: stats(s.controller_total),
         command_transport_ms: stats(s.command_transport),
         pipeline_ms: stats(s.pipeline),
@@ -149,7 +150,7 @@ pub fn stage_samples(record: &Record) -> StageSamples {
             .map(|(_, c)| c.solve_ns)
             .filter(|&ns| ns > 0)
             .collect(),
-        collision_round_trip: record
+        collision_wait: record
             .control_status()
             .map(|(_, c)| c.dcc_ns)
             .filter(|&ns| ns > 0)

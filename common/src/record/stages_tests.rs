@@ -107,7 +107,7 @@ fn every_stage_is_split_from_the_header_stamps() {
     assert!(close(p50_ms(st.observer_ms), 0.05));
     assert!(close(p50_ms(st.features_transport_ms), 0.15));
     assert!(close(p50_ms(st.controller_law_ms), 0.3));
-    assert!(close(p50_ms(st.collision_round_trip_ms), 0.1));
+    assert!(close(p50_ms(st.collision_wait_ms), 0.1));
     assert!(close(p50_ms(st.controller_total_ms), 0.45));
     assert!(close(p50_ms(st.command_transport_ms), 0.6));
     // Image sent -> command sent: 0.1 + 0.4 + 0.15 + 0.45 ms.

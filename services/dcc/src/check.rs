@@ -105,7 +105,32 @@ pub trait DynamicCollisionCheck {
     fn collision_free_box(&self, q_current: &Joints, q_target: &Joints) -> BoxResult;
     /// Checks a planned sequence segment by segment (6.8.2).
     fn certify_plan(&self, q_current: &Joints, plan: &[Joints]) -> PlanCertificate;
+    /// The largest box [q - s h, q + s h], s <= 1, that keeps the margin,
+    /// with its s; `None` when d(q) is within the margin.
+    fn centred_box(&self, q_current: &Joints, half_rad: &Joints) -> Option<(JointBox, f64)>;
 }
+
+/// The share s <= 1 of the half widths `half_rad` that keeps a box centred
+/// on q free, given the usable distance `da_m` there: every q' in the box is
+/// within sum_j r_j s h_j of q (the r_j bound), so d'(q') >= da - s sum r_j h_j,
+/// which stays positive for s < da / sum r_j h_j. `None`: nothing certified.
+pub fn centred_box_share(radii_m: &Joints, half_rad: &Joints, da_m: f64) -> Option<f64> {
+    // Written so that NaN gives None.
+    let usable = da_m > 0.0;
+    if !usable || !half_rad.iter().all(|h| h.is_finite() && *h >= 0.0) {
+        return None;
+    }
+    let reach_m: f64 = (0..half_rad.len()).map(|j| radii_m[j] * half_rad[j]).sum();
+    if reach_m < da_m {
+        return Some(1.0);
+    }
+    // Strictly inside the bound: the box edge must not touch d' = 0.
+    let share = SHARE_BELOW_BOUND * da_m / reach_m;
+    (share > 0.0).then_some(share)
+}
+
+/// How far below the exact bound a shrunk box stays (relative).
+const SHARE_BELOW_BOUND: f64 = 0.999;
 
 impl DynamicCollisionCheck for CollisionModel {
     fn usable_distance_m(&self, q: &Joints) -> f64 {
@@ -200,5 +225,19 @@ impl DynamicCollisionCheck for CollisionModel {
             certified_steps,
             first_step,
         }
+    }
+
+    fn centred_box(&self, q_current: &Joints, half_rad: &Joints) -> Option<(JointBox, f64)> {
+        if !q_current.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let da = self.usable_distance_m(q_current);
+        let share = centred_box_share(&self.radius_bounds(), half_rad, da)?;
+        let mut joint_box = JointBox::from_corners(q_current, q_current);
+        for (j, h) in half_rad.iter().enumerate() {
+            joint_box.lower_rad[j] -= share * h;
+            joint_box.upper_rad[j] += share * h;
+        }
+        Some((joint_box, share))
     }
 }

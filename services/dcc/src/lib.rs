@@ -7,7 +7,9 @@
 mod check;
 mod service;
 
-pub use check::{BoxResult, DynamicCollisionCheck, JointBox, PlanCertificate, segment_is_free};
+pub use check::{
+    BoxResult, DynamicCollisionCheck, JointBox, PlanCertificate, centred_box_share, segment_is_free,
+};
 pub use common::collision::{
     ClearanceReport, CollisionModel, CollisionModelError as DccError, DISTANCE_TOLERANCE_M,
 };

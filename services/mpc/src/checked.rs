@@ -1,13 +1,53 @@
 //! One control step's plan, checked by the collision service (eq. 6.43) and
 //! re-solved inside the certified joint box when it is not free (eq. 6.62),
 //! and why the arm must stop when that fails.
+//!
+//! The collision service is asked first, before the step is solved, for the
+//! box centred on q_k that every first step the velocity limits allow stays
+//! in; it answers while the controller solves. A first step inside the box
+//! it certified is certified (the box keeps the margin everywhere), so the
+//! plan's own round trip is only needed when the box was shrunk below the
+//! step (near obstacles). docs/DESIGN.md §8 (collision).
 
 use std::time::Duration;
 
-use common::bus::{Client, CollisionCheck};
-use common::msg::{CollisionRequest, MAX_PLAN_STEPS, collision_verdict, control_state};
+use common::bus::{BusError, Client, CollisionCheck, Pending};
+use common::msg::{
+    CollisionRequest, CollisionResponse, MAX_PLAN_STEPS, collision_request_kind, collision_verdict,
+    control_state,
+};
 use common::timing::now_ns;
 use mpc::{JointBox, MpcController, MpcError, StepInputs, StepOutput};
+
+/// The first step's reach is padded by this factor in the box request, so
+/// that a step at the velocity limit (within the QP's tolerance) is inside.
+const BOX_REACH_PAD: f64 = 1.01;
+
+/// Asks the collision service for the box around `q_rad` holding every first
+/// step the controller can plan (it answers while the step is solved).
+pub fn ask_first_step_box<'c>(
+    client: &'c Client<CollisionCheck>,
+    controller: &MpcController,
+    q_rad: &[f64; 6],
+    origin_ns: u64,
+) -> Result<Pending<'c, CollisionCheck>, BusError> {
+    let request = CollisionRequest {
+        q_current_rad: *q_rad,
+        kind: collision_request_kind::BOX,
+        box_half_rad: controller.first_step_reach_rad().map(|r| r * BOX_REACH_PAD),
+        ..CollisionRequest::default()
+    };
+    client.send(&request, origin_ns)
+}
+
+/// Whether `response` certified a box that holds `q`.
+fn box_holds(response: &CollisionResponse, q: &[f64; 6]) -> bool {
+    let certified = matches!(
+        response.verdict,
+        collision_verdict::FREE | collision_verdict::BOUNDED
+    );
+    certified && (0..6).all(|j| response.box_min_rad[j] <= q[j] && q[j] <= response.box_max_rad[j])
+}
 
 /// How a step ended when the arm must stop.
 pub struct Stop {
@@ -36,30 +76,52 @@ impl Stop {
 pub struct Planned {
     pub output: StepOutput,
     pub dcc_verdict: u32,
+    /// Time the step waited for collision answers, ns.
     pub dcc_ns: u64,
+    /// The first step was certified by the box asked for before solving.
+    pub by_box: bool,
     pub clearance_m: f64,
     pub joint_box: Option<JointBox>,
 }
 
 /// One MPC step, checked by the collision service and re-solved inside its
-/// box when only part of the first step is certified (eq. 6.62).
+/// box when only part of the first step is certified (eq. 6.62). `asked`:
+/// the answer to [`ask_first_step_box`], sent before the step.
 pub fn plan(
     controller: &mut MpcController,
     inputs: &StepInputs<'_>,
-    dcc: Option<&Client<CollisionCheck>>,
+    dcc: Option<(&Client<CollisionCheck>, Option<Pending<'_, CollisionCheck>>)>,
     timeout: Duration,
     origin_ns: u64,
 ) -> Result<Planned, Stop> {
     let output = controller.step(inputs).map_err(step_stop)?;
-    let Some(client) = dcc else {
+    let Some((client, asked)) = dcc else {
         return Ok(Planned {
             output,
             dcc_verdict: u32::MAX,
             dcc_ns: 0,
+            by_box: false,
             clearance_m: f64::NAN,
             joint_box: None,
         });
     };
+    let waited = now_ns();
+    let boxed = match asked.map(|p| p.wait(timeout)) {
+        Some(Ok(response)) => Some(response),
+        Some(Err(e)) => return Err(collision_stop(&e)),
+        None => None,
+    };
+    let box_wait_ns = now_ns() - waited;
+    if let Some(response) = boxed.filter(|r| box_holds(r, &output.q_target_rad)) {
+        return Ok(Planned {
+            output,
+            dcc_verdict: collision_verdict::FREE,
+            dcc_ns: box_wait_ns,
+            by_box: true,
+            clearance_m: response.clearance_m,
+            joint_box: None,
+        });
+    }
     let mut request = CollisionRequest {
         q_current_rad: inputs.q_rad,
         ..CollisionRequest::default()
@@ -68,18 +130,16 @@ pub fn plan(
     request.steps = steps as u32;
     request.plan_rad[..steps].copy_from_slice(&output.predicted_q_rad[..steps]);
     let asked = now_ns();
-    let response = client.call(&request, origin_ns, timeout).map_err(|e| {
-        Stop::new(
-            control_state::STOPPED_COLLISION,
-            format!("collision service: {e}"),
-        )
-    })?;
-    let dcc_ns = now_ns() - asked;
+    let response = client
+        .call(&request, origin_ns, timeout)
+        .map_err(|e| collision_stop(&e))?;
+    let dcc_ns = box_wait_ns + (now_ns() - asked);
     match response.verdict {
         collision_verdict::FREE => Ok(Planned {
             output,
             dcc_verdict: response.verdict,
             dcc_ns,
+            by_box: false,
             clearance_m: response.clearance_m,
             joint_box: None,
         }),
@@ -97,6 +157,7 @@ pub fn plan(
                 output,
                 dcc_verdict: response.verdict,
                 dcc_ns,
+                by_box: false,
                 clearance_m: response.clearance_m,
                 joint_box: Some(joint_box),
             })
@@ -109,6 +170,13 @@ pub fn plan(
             ),
         )),
     }
+}
+
+fn collision_stop(e: &BusError) -> Stop {
+    Stop::new(
+        control_state::STOPPED_COLLISION,
+        format!("collision service: {e}"),
+    )
 }
 
 pub fn step_stop(e: MpcError) -> Stop {

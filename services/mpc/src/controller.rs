@@ -124,6 +124,12 @@ impl MpcController {
         &self.model
     }
 
+    /// How far any first step q(1|k) - q_k can reach per joint: the velocity
+    /// limit over one prediction step (eq. 6.17), rad.
+    pub fn first_step_reach_rad(&self) -> JointVector {
+        self.qd_max_rad_s.map(|v| v * self.horizon.dt_s())
+    }
+
     /// Forget the previous plan (no warm start at the next step).
     pub fn reset(&mut self) {
         self.previous = None;

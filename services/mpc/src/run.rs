@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use crate::checked::{Stop, plan};
+use crate::checked::{Stop, ask_first_step_box, plan};
 use crate::report::{fill_status, stop};
 use common::bus::{
     Bus, BusError, Client, CollisionCheck, Publisher, SHUTDOWN_POLL, install_shutdown_handler,
@@ -51,6 +51,26 @@ pub struct Ports {
     pub control: Publisher<ControlStatus>,
 }
 
+/// How the steps' first moves were certified, logged when the loop ends.
+#[derive(Default)]
+struct CollisionTally {
+    steps: u64,
+    by_box: u64,
+}
+
+impl Drop for CollisionTally {
+    fn drop(&mut self) {
+        if self.steps > 0 {
+            tracing::info!(
+                "collision answers: {} of {} steps certified by the box asked before solving, {} by their plan",
+                self.by_box,
+                self.steps,
+                self.steps - self.by_box
+            );
+        }
+    }
+}
+
 /// Runs until converged (exit code 0), stopped (1) or shut down (0).
 pub fn run(mut controller: MpcController, s: &Settings) -> Result<i32, String> {
     install_shutdown_handler().map_err(|e| format!("signal handler: {e}"))?;
@@ -93,6 +113,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
     let mut last_step_ns: Option<u64> = None;
     let mut rejected_seen = 0_u64;
     let mut step_k = 0_u64;
+    let mut tally = CollisionTally::default();
     while !shutdown_requested() {
         let _ = status.tick();
         ports
@@ -152,6 +173,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             continue;
         };
         step_k += 1;
+        let origin_ns = features.header.origin_ns;
         let elapsed_s = last_step_ns.map_or(0.0, |t| (now - t) as f64 * 1e-9);
         last_step_ns = Some(now);
         let deadline_ns = now + (s.budget_fraction * FRAME_PERIOD_NS as f64) as u64;
@@ -164,13 +186,28 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             extra_bounds: None,
             deadline_passed: Some(&deadline),
         };
-        let outcome = plan(
-            controller,
-            &inputs,
-            ports.dcc.as_ref(),
-            s.dcc_timeout,
-            features.header.origin_ns,
-        );
+        // Asked before solving, answered while the step is solved.
+        let dcc = match ports.dcc.as_ref() {
+            Some(client) => {
+                let asked = ask_first_step_box(client, controller, &js.q_ref_rad, origin_ns);
+                match asked {
+                    Ok(pending) => Some((client, Some(pending))),
+                    Err(e) => {
+                        let why = Stop::new(
+                            control_state::STOPPED_COLLISION,
+                            format!("collision service: {e}"),
+                        );
+                        return Ok(stop(&ports, &s.limits, Some(&js), dt_s, step_k, why));
+                    }
+                }
+            }
+            None => None,
+        };
+        let outcome = plan(controller, &inputs, dcc, s.dcc_timeout, origin_ns);
+        if let Ok(p) = &outcome {
+            tally.steps += 1;
+            tally.by_box += u64::from(p.by_box);
+        }
         let solve_ns = now_ns() - now;
         let planned = match outcome {
             Ok(p) => p,

@@ -1,15 +1,17 @@
 //! `recorder`: writes every message of the contract (docs/DESIGN.md §3 (topics), except the
 //! collision request-response pair) with its receive stamp into the run
-//! record (docs/DESIGN.md §11 (records)). Camera frames are kept as metadata only. One WaitSet
-//! wakes it on any topic; it never polls. Sequence gaps are logged as they
-//! happen and tabulated at shutdown.
+//! record (docs/DESIGN.md §11 (records)). Camera frames are kept as metadata only. It drains
+//! every topic's buffer once per `--drain-period-ms` on an absolute
+//! schedule instead of waking on each message: the record needs no message
+//! promptly, and waking at the joint state's 1 kHz, and beside the tracker on
+//! every camera frame, would compete with the pipeline for the CPUs. Every
+//! buffer holds many periods (docs/DESIGN.md §3 (topics)). Sequence gaps are
+//! logged as they happen and tabulated at shutdown.
 
 use std::path::PathBuf;
 
 use clap::Parser;
-use common::bus::{
-    Bus, Message, SHUTDOWN_POLL, Subscriber, Waiter, install_shutdown_handler, shutdown_requested,
-};
+use common::bus::{Bus, Message, Subscriber, install_shutdown_handler, shutdown_requested};
 use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::Scenario;
 use common::msg::{
@@ -17,7 +19,7 @@ use common::msg::{
     process_state,
 };
 use common::record::{ImageMeta, Payload, RecordHeader, seq_table};
-use common::timing::now_ns;
+use common::timing::{now_ns, sleep_until_ns};
 use recorder::{
     DEFAULT_STATUS_OF, MAX_STATUS_TOPICS, Recording, describe_event, parse_process_name,
     recorded_topics,
@@ -36,6 +38,11 @@ struct Args {
     #[arg(long, value_name = "NAMES", value_delimiter = ',', default_value = DEFAULT_STATUS_OF,
           value_parser = parse_process_name)]
     status_of: Vec<String>,
+    /// How often every topic is drained into the record, ms (1-50: the
+    /// smallest buffer, 4 camera frames, lasts 133 ms at 30 Hz).
+    #[arg(long, value_name = "MS", default_value_t = 10,
+          value_parser = clap::value_parser!(u64).range(1..=50))]
+    drain_period_ms: u64,
 }
 
 fn main() {
@@ -77,20 +84,6 @@ fn main() {
         .map(|(p, s)| (p, s.unwrap_or_else(|e| fail(&e))))
         .collect();
 
-    // Attachment order = drain order below (Wake bit i).
-    let mut listeners = vec![
-        joint_state.listener(),
-        joint_command.listener(),
-        image.listener(),
-        features.listener(),
-        pose.listener(),
-        control.listener(),
-        truth.listener(),
-    ];
-    listeners.extend(statuses.iter().map(|(_, s)| s.listener()));
-    let waitset = bus.waitset().unwrap_or_else(|e| fail(&e));
-    let waiter = Waiter::new(&waitset, &listeners).unwrap_or_else(|e| fail(&e));
-
     let header = RecordHeader::now(
         &args.common.ns,
         concat!("recorder ", env!("CARGO_PKG_VERSION")),
@@ -107,12 +100,18 @@ fn main() {
         args.out.display()
     );
 
+    let period_ns = args.drain_period_ms * 1_000_000;
+    let mut next_ns = now_ns();
     while !shutdown_requested() {
         let _ = status.tick();
-        let wake = waiter.wait(SHUTDOWN_POLL).unwrap_or_else(|e| fail(&e));
+        next_ns += period_ns;
+        // After a stall, keep the phase but skip the missed ticks.
+        let now = now_ns();
+        if next_ns < now {
+            next_ns += (now - next_ns).div_ceil(period_ns) * period_ns;
+        }
+        sleep_until_ns(next_ns);
         let woke = now_ns();
-        // On a timeout every input is drained once: a cheap safety net.
-        let due = |i: usize| wake.timed_out() || wake.has(i);
         let mut input_age_ns = 0;
         let mut sink = |payload: Payload| {
             let recv_ns = now_ns();
@@ -124,43 +123,35 @@ fn main() {
             }
         };
         let drained = [
-            due(0).then(|| {
-                drain(&joint_state, &mut sink, |m| {
-                    Payload::JointState(Box::new(*m))
-                })
+            drain(&joint_state, &mut sink, |m| {
+                Payload::JointState(Box::new(*m))
             }),
-            due(1).then(|| drain(&joint_command, &mut sink, |m| Payload::JointCommand(*m))),
-            due(2).then(|| drain(&image, &mut sink, |m| Payload::ImageMeta(ImageMeta::of(m)))),
-            due(3).then(|| drain(&features, &mut sink, |m| Payload::Features(Box::new(*m)))),
-            due(4).then(|| drain(&pose, &mut sink, |m| Payload::PoseEstimate(Box::new(*m)))),
-            due(5).then(|| {
-                drain(&control, &mut sink, |m| {
-                    Payload::ControlStatus(Box::new(*m))
-                })
+            drain(&joint_command, &mut sink, |m| Payload::JointCommand(*m)),
+            drain(&image, &mut sink, |m| Payload::ImageMeta(ImageMeta::of(m))),
+            drain(&features, &mut sink, |m| Payload::Features(Box::new(*m))),
+            drain(&pose, &mut sink, |m| Payload::PoseEstimate(Box::new(*m))),
+            drain(&control, &mut sink, |m| {
+                Payload::ControlStatus(Box::new(*m))
             }),
-            due(6).then(|| drain(&truth, &mut sink, |m| Payload::SimTruth(*m))),
+            drain(&truth, &mut sink, |m| Payload::SimTruth(*m)),
         ];
-        for (i, (process, sub)) in statuses.iter().enumerate() {
-            if due(7 + i) {
-                let result = drain(sub, &mut sink, |m| Payload::Status {
-                    process: process.clone(),
-                    status: Box::new(*m),
-                });
-                if let Err(e) = result {
-                    status.record_error(&e);
-                }
+        for (process, sub) in &statuses {
+            let result = drain(sub, &mut sink, |m| Payload::Status {
+                process: process.clone(),
+                status: Box::new(*m),
+            });
+            if let Err(e) = result {
+                status.record_error(&e);
             }
         }
-        for e in drained.into_iter().flatten().filter_map(Result::err) {
+        for e in drained.into_iter().filter_map(Result::err) {
             status.record_error(&e);
             tracing::warn!("{e}");
         }
         if let Err(e) = rec.flush_if_due(now_ns()) {
             fail(&e);
         }
-        if !wake.timed_out() {
-            status.record_cycle(input_age_ns, now_ns().saturating_sub(woke));
-        }
+        status.record_cycle(input_age_ns, now_ns().saturating_sub(woke));
     }
 
     status.set_state(process_state::STOPPING);

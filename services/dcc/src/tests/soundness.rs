@@ -3,7 +3,9 @@
 //! every returned box at its corners and inside; the oracle distance must
 //! keep the margin everywhere.
 
-use common::msg::{CollisionRequest, Joints, MAX_PLAN_STEPS, collision_verdict};
+use common::msg::{
+    CollisionRequest, Joints, MAX_PLAN_STEPS, collision_request_kind, collision_verdict,
+};
 use rand::Rng;
 use rand::rngs::StdRng;
 use sim::clearance::TrueClearance;
@@ -43,7 +45,18 @@ struct Judge<'a> {
     tally: Tally,
 }
 
-impl Judge<'_> {
+impl<'a> Judge<'a> {
+    fn new(model: &'a CollisionModel) -> Self {
+        Judge {
+            model,
+            oracle: TrueClearance::new(model),
+            tally: Tally {
+                min_oracle_m: f64::INFINITY,
+                ..Tally::default()
+            },
+        }
+    }
+
     /// Whether the oracle keeps the margin along [a, b] (dense samples).
     fn actually_free(&self, a: &Joints, b: &Joints) -> bool {
         let n = 200;
@@ -185,14 +198,7 @@ fn plan_down(model: &CollisionModel, q: &Joints, rng: &mut StdRng) -> Option<Vec
 #[test]
 fn certified_motion_keeps_the_margin_by_the_oracle() {
     let model = default_model();
-    let mut judge = Judge {
-        model: &model,
-        oracle: TrueClearance::new(&model),
-        tally: Tally {
-            min_oracle_m: f64::INFINITY,
-            ..Tally::default()
-        },
-    };
+    let mut judge = Judge::new(&model);
     let mut rng = rng(6043);
     let n = plan_count();
     for _ in 0..n {
@@ -214,4 +220,53 @@ fn certified_motion_keeps_the_margin_by_the_oracle() {
     assert_eq!(t.plans, 2 * n);
     // The adversarial half must reach the interesting cases.
     assert!(t.free > n / 10 && t.bounded > n / 10, "{t:?}");
+}
+
+/// Box requests (the controller's speculative question while it solves):
+/// every returned box, from starts near obstacles and aligned with their
+/// faces and with half widths from tiny to far beyond what d(q) allows,
+/// keeps the margin at its 64 corners and inside by the oracle.
+#[test]
+fn certified_centred_boxes_keep_the_margin_by_the_oracle() {
+    let model = default_model();
+    let mut judge = Judge::new(&model);
+    let mut rng = rng(6062);
+    let n = plan_count();
+    let (mut free, mut bounded) = (0, 0);
+    for i in 0..2 * n {
+        let q = if i % 2 == 0 {
+            random_start_near(&model, &judge.oracle, &mut rng)
+        } else {
+            aligned_start(&model, &judge.oracle, &mut rng)
+        };
+        let scale = 10f64.powf(rng.random_range(-3.0..-0.5));
+        let request = CollisionRequest {
+            q_current_rad: q,
+            kind: collision_request_kind::BOX,
+            box_half_rad: std::array::from_fn(|_| scale * rng.random_range(0.0..1.0)),
+            ..CollisionRequest::default()
+        };
+        let response = answer(&model, &request);
+        match response.verdict {
+            collision_verdict::FREE => free += 1,
+            collision_verdict::BOUNDED => bounded += 1,
+            _ => continue,
+        }
+        for (j, qj) in q.iter().enumerate() {
+            let (lo, hi) = (response.box_min_rad[j], response.box_max_rad[j]);
+            assert!(
+                lo <= *qj && *qj <= hi,
+                "box {lo}..{hi} misses q[{j}] = {qj}"
+            );
+        }
+        judge.sample_box(&response.box_min_rad, &response.box_max_rad, &mut rng);
+    }
+    eprintln!(
+        "centred boxes: {free} free, {bounded} shrunk, {:?}",
+        judge.tally
+    );
+    assert!(
+        free > n / 10 && bounded > n / 10,
+        "{free} free, {bounded} shrunk"
+    );
 }
