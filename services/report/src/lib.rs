@@ -9,6 +9,7 @@ pub mod campaign;
 pub mod data;
 pub mod draw;
 pub mod html;
+pub mod image_paths;
 pub mod latency;
 pub mod pose;
 pub mod series;
