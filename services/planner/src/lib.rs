@@ -7,3 +7,5 @@
 pub mod bounds;
 pub mod dvc;
 pub mod ik_selection;
+pub mod prm;
+pub mod virtual_ibvs;
