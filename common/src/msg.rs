@@ -14,7 +14,9 @@ use serde_big_array::BigArray;
 
 mod control;
 mod features;
+mod planning;
 pub use control::*;
+pub use planning::*;
 
 /// Number of robot joints.
 pub const JOINTS: usize = 6;

@@ -23,7 +23,7 @@ pub use shutdown::{
     install_shutdown_handler, request_shutdown, shutdown_requested, take_shutdown_request,
 };
 pub use status::StatusReporter;
-pub use topics::{CollisionCheck, MAX_NODES, Message, Qos, Rpc};
+pub use topics::{CollisionCheck, MAX_NODES, Message, PlanCheck, Qos, Rpc};
 pub use waiter::{Waiter, Wake};
 
 /// What went wrong on the bus, naming the service.

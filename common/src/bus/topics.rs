@@ -8,7 +8,7 @@ use iceoryx2::prelude::*;
 
 use crate::msg::{
     CollisionRequest, CollisionResponse, ControlStatus, Features, Header, ImageFrame, JointCommand,
-    JointState, PoseEstimate, SimTruth, Status,
+    JointState, PlanRequest, PlanResponse, PoseEstimate, SimTruth, Status,
 };
 
 /// Service settings shared by every process that opens a topic.
@@ -77,6 +77,18 @@ pub trait Rpc: 'static {
 
 message!(CollisionRequest, "safety/collision/request", history: 0, buffer: 4, subscribers: 4, publishers: 4);
 message!(CollisionResponse, "safety/collision/response", history: 0, buffer: 4, subscribers: 4, publishers: 4);
+
+message!(PlanRequest, "planning/plan/request", history: 0, buffer: 2, subscribers: 4, publishers: 4);
+message!(PlanResponse, "planning/plan/response", history: 0, buffer: 2, subscribers: 4, publishers: 4);
+
+/// `{ns}/planning/plan`: controller (or sequencer) <-> planner.
+pub struct PlanCheck;
+
+impl Rpc for PlanCheck {
+    type Request = PlanRequest;
+    type Response = PlanResponse;
+    const SERVICE: &'static str = "planning/plan";
+}
 
 /// `{ns}/safety/collision`: controller <-> dcc.
 pub struct CollisionCheck;

@@ -8,4 +8,5 @@ pub mod bounds;
 pub mod dvc;
 pub mod ik_selection;
 pub mod prm;
+pub mod service;
 pub mod virtual_ibvs;

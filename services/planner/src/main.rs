@@ -1,6 +1,10 @@
-//! `planner`: planning tools on a scenario's MODEL (what the controller side
+//! `planner`: planning on a scenario's MODEL (what the controller side
 //! believes: `[model]`, `[model.camera]`, `[model.collision]`, `[robot]`,
 //! `[teach]`).
+//!
+//! `planner serve` is the planning service: it builds the roadmap of the
+//! model workspace once (seeded) and answers `{ns}/planning/plan` requests
+//! (`planner::service::answer`) until shut down.
 //!
 //! `planner ik --scenario FILE` lists every closed-form IK solution of the
 //! taught camera pose with its class (outside the joint limits, in
@@ -12,14 +16,19 @@
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-use common::cli::{fatal, init_logging};
+use common::bus::{Bus, PlanCheck, SHUTDOWN_POLL, install_shutdown_handler, shutdown_requested};
+use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::Scenario;
+use common::msg::{plan_status, process_state, read_text};
 use common::robot::ArmModel;
+use common::timing::now_ns;
 use dcc::CollisionModel;
 use nalgebra::Point3;
 use planner::ik_selection::{
     IkClass, IkSelection, Roi, Scene, SelectionOptions, select_most_visible,
 };
+use planner::prm::{PrmOptions, Roadmap, SweepBound};
+use planner::service::{PlannerModel, answer};
 use report::image_paths::{ImageFrame, PathPanel, write_image_paths};
 
 /// Planning tools on a scenario's model.
@@ -34,6 +43,26 @@ struct Args {
 enum Command {
     /// IK solutions of the taught view, classified and ranked by visibility (thesis 5.4).
     Ik(IkArgs),
+    /// The planning service on {ns}/planning/plan.
+    Serve(ServeArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct ServeArgs {
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Roadmap configurations sampled at start (kept when collision free).
+    #[arg(long, default_value_t = 600)]
+    vertices: usize,
+    /// Seed of the roadmap: the same seed gives the same roadmap.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The object must stay this far inside the image border along a path kept in view, px.
+    #[arg(long, default_value_t = 20.0)]
+    roi_margin_px: f64,
+    /// The goal box may grow to this factor of the closed-loop bounds (eq. 6.60, >= 1).
+    #[arg(long, default_value_t = 1.5)]
+    max_box_growth: f64,
 }
 
 #[derive(Debug, clap::Args)]
@@ -56,7 +85,96 @@ fn main() {
     init_logging();
     match Args::parse().command {
         Command::Ik(args) => ik(&args),
+        Command::Serve(args) => serve(&args),
     }
+}
+
+fn serve(args: &ServeArgs) {
+    let fail = |e: &dyn std::fmt::Display| -> ! { fatal("planner", e) };
+    let file = args.common.scenario.display().to_string();
+    let s = Scenario::load_or_exit(&args.common.scenario);
+    if !(args.max_box_growth.is_finite() && args.max_box_growth >= 1.0) {
+        fail(&format!(
+            "--max-box-growth {}: expected a number >= 1",
+            args.max_box_growth
+        ));
+    }
+    let collision = CollisionModel::new(&s.model.collision)
+        .unwrap_or_else(|e| fail(&format!("{file}: key `model.collision`: {e}")));
+    let options = PrmOptions {
+        vertex_samples: args.vertices,
+        bound: SweepBound::PerPartSegment,
+        ..PrmOptions::default()
+    };
+    let started = now_ns();
+    let roadmap = Roadmap::build(&collision, &options, args.seed)
+        .unwrap_or_else(|e| fail(&format!("roadmap: {e}")));
+    let st = roadmap.stats();
+    tracing::info!(
+        "roadmap: {} of {} vertices kept, {} of {} edges certified, in {:.2} s",
+        st.vertices_kept,
+        st.vertices_tried,
+        st.edges_certified,
+        st.edges_tried,
+        (now_ns() - started) as f64 * 1e-9
+    );
+    let model = PlannerModel {
+        arm: ArmModel::crs_a465(),
+        camera: s.model.camera,
+        e_t_c: s
+            .model
+            .e_t_c
+            .to_isometry()
+            .unwrap_or_else(|e| fail(&format!("{file}: key `model.e_t_c`: {e}"))),
+        object_points_m: s
+            .model
+            .object_points_m
+            .iter()
+            .map(|p| Point3::from(*p))
+            .collect(),
+        collision,
+        roadmap,
+        roi: Roi::from_image(&s.model.camera, args.roi_margin_px)
+            .unwrap_or_else(|e| fail(&format!("--roi-margin-px: {e}"))),
+        max_box_growth: args.max_box_growth,
+    };
+    if let Err(e) = install_shutdown_handler() {
+        fail(&e);
+    }
+    let bus = Bus::open(&args.common.ns, "planner").unwrap_or_else(|e| fail(&e));
+    let server = bus.server::<PlanCheck>().unwrap_or_else(|e| fail(&e));
+    let mut status = bus.status_reporter(0).unwrap_or_else(|e| fail(&e));
+    status.set_state(process_state::RUNNING);
+    let _ = status.publish_now();
+    tracing::info!("planner serving {}/planning/plan", args.common.ns);
+    while !shutdown_requested() {
+        let _ = status.tick();
+        let served = server.serve_for(SHUTDOWN_POLL, |request| {
+            let woke = now_ns();
+            let response = answer(&model, request);
+            let why = read_text(&response.reason);
+            if response.status == plan_status::PLANNED {
+                tracing::info!("plan {}: {why}", request.header.seq);
+            } else {
+                tracing::warn!(
+                    "plan {}: {}: {why}",
+                    request.header.seq,
+                    plan_status::name(response.status)
+                );
+                status.record_error(&why);
+            }
+            status.record_cycle(
+                woke.saturating_sub(request.header.stamp_ns),
+                now_ns() - woke,
+            );
+            response
+        });
+        if let Err(e) = served {
+            fail(&e);
+        }
+    }
+    status.set_state(process_state::FINISHED);
+    let _ = status.publish_now();
 }
 
 fn ik(args: &IkArgs) {

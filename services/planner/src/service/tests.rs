@@ -1,0 +1,187 @@
+//! The planning service's answers on the conrod scene's model side: a plan
+//! whose every piece holds, and one status and reason line for each kind of
+//! request that cannot be planned.
+
+use std::path::Path;
+
+use common::config::{CollisionConfig, Scenario};
+use common::msg::{PlanRequest, Pose, plan_status, plan_uncertainty, read_text};
+use common::robot::ArmModel;
+use dcc::CollisionModel;
+use nalgebra::Point3;
+
+use super::{PlannerModel, answer};
+use crate::ik_selection::Roi;
+use crate::prm::{JointMetric, PrmOptions, Roadmap, SweepBound};
+
+fn scenario() -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/conrod.toml");
+    Scenario::load(&path).expect("config/conrod.toml loads")
+}
+
+fn planner(collision: CollisionModel) -> PlannerModel {
+    let s = scenario();
+    let options = PrmOptions {
+        vertex_samples: 150,
+        neighbours: 8,
+        connect_neighbours: 8,
+        metric: JointMetric::SweepWeightedM { max_edge_m: 0.8 },
+        bisection_depth: 5,
+        bound: SweepBound::PerPartSegment,
+        region: None,
+    };
+    let roadmap = Roadmap::build(&collision, &options, 11).expect("roadmap");
+    PlannerModel {
+        arm: ArmModel::crs_a465(),
+        camera: s.model.camera,
+        e_t_c: s.model.e_t_c.to_isometry().expect("eTc"),
+        object_points_m: s
+            .model
+            .object_points_m
+            .iter()
+            .map(|p| Point3::from(*p))
+            .collect(),
+        collision,
+        roadmap,
+        roi: Roi::from_image(&s.model.camera, s.model.mpc.fov_margin_px).expect("ROI"),
+        max_box_growth: 1.0,
+    }
+}
+
+fn conrod_model() -> CollisionModel {
+    CollisionModel::new(&scenario().model.collision).expect("geometry")
+}
+
+/// The conrod task: from the start, to the taught view of the model pose,
+/// robust to `delta` (xyz m, zyx rad).
+fn request(delta: [f64; 6]) -> PlanRequest {
+    let s = scenario();
+    PlanRequest {
+        q_start_rad: s.robot.q_start_rad,
+        b_t_o: Pose::from_isometry(&s.model.object_pose.to_isometry().expect("bTo")),
+        o_t_c_desired: Pose::from_isometry(&s.teach.camera_in_object.to_isometry().expect("oTc")),
+        uncertainty: plan_uncertainty::CONFIGURED,
+        delta,
+        ..PlanRequest::default()
+    }
+}
+
+const SMALL: [f64; 6] = [0.0005, 0.0005, 0.0005, 0.002, 0.002, 0.002];
+
+#[test]
+fn the_conrod_task_is_planned_with_a_certified_path_and_goal_box() {
+    let p = planner(conrod_model());
+    let r = answer(&p, &request(SMALL));
+    let why = read_text(&r.reason);
+    assert_eq!(r.status, plan_status::PLANNED, "{why}");
+    let n = r.waypoints as usize;
+    assert!(n >= 2, "{why}");
+    let path = &r.path_rad[..n];
+    assert_eq!(path[0], request(SMALL).q_start_rad);
+    assert_eq!(path[n - 1], r.q_goal_rad);
+    for w in path.windows(2) {
+        assert!(p.roadmap.segment_certified(&w[0], &w[1]), "{w:?}");
+    }
+    // Goal inside the bounds inside the certified box (eq. 6.60).
+    for j in 0..6 {
+        let (lo, hi) = (r.bounds_min_rad[j], r.bounds_max_rad[j]);
+        assert!(lo <= r.q_goal_rad[j] && r.q_goal_rad[j] <= hi, "joint {j}");
+        assert!(
+            r.box_min_rad[j] <= lo && hi <= r.box_max_rad[j],
+            "joint {j}"
+        );
+    }
+    // The goal reaches the taught view.
+    let s = scenario();
+    let b_t_c = p.arm.camera_pose(&r.q_goal_rad, &p.e_t_c);
+    let want = s.model.object_pose.to_isometry().expect("bTo")
+        * s.teach.camera_in_object.to_isometry().expect("oTc");
+    assert!((b_t_c.translation.vector - want.translation.vector).norm() < 1e-6);
+}
+
+#[test]
+fn malformed_requests_are_refused_with_what_is_wrong() {
+    let p = planner(conrod_model());
+    let mut nan = request(SMALL);
+    nan.q_start_rad[2] = f64::NAN;
+    let r = answer(&p, &nan);
+    assert_eq!(r.status, plan_status::BAD_REQUEST);
+    assert!(
+        read_text(&r.reason).contains("q_start_rad"),
+        "{}",
+        read_text(&r.reason)
+    );
+    assert_eq!(r.waypoints, 0);
+    let mut code = request(SMALL);
+    code.uncertainty = 9;
+    let r = answer(&p, &code);
+    assert_eq!(r.status, plan_status::BAD_REQUEST);
+    assert!(read_text(&r.reason).contains("uncertainty = 9"));
+    let mut negative = request(SMALL);
+    negative.delta[0] = -0.01;
+    assert_eq!(answer(&p, &negative).status, plan_status::BAD_REQUEST);
+    let mut pose = request(SMALL);
+    pose.b_t_o.zyx_rad[1] = f64::INFINITY;
+    assert_eq!(answer(&p, &pose).status, plan_status::BAD_REQUEST);
+}
+
+#[test]
+fn an_object_out_of_reach_is_unreachable() {
+    let p = planner(conrod_model());
+    let mut far = request(SMALL);
+    far.b_t_o.xyz_m = [2.5, 0.0, 0.2];
+    let r = answer(&p, &far);
+    assert_eq!(
+        r.status,
+        plan_status::UNREACHABLE,
+        "{}",
+        read_text(&r.reason)
+    );
+}
+
+#[test]
+fn a_block_where_the_camera_must_be_is_a_virtual_collision_at_the_goal() {
+    let s = scenario();
+    let goal_camera = s.model.object_pose.to_isometry().expect("bTo")
+        * s.teach.camera_in_object.to_isometry().expect("oTc");
+    let mut cfg: CollisionConfig = s.model.collision.clone();
+    let mut block = CollisionConfig::default().obstacles[0].clone();
+    block.name = "block".into();
+    block.size_m = [0.12, 0.12, 0.12];
+    let c = goal_camera.translation.vector;
+    block.pose.xyz_m = [c.x, c.y, c.z];
+    block.pose.rot_deg = String::new();
+    block.excluded_parts.clear();
+    cfg.obstacles.push(block);
+    let p = planner(CollisionModel::new(&cfg).expect("geometry"));
+    let r = answer(&p, &request(SMALL));
+    assert_eq!(
+        r.status,
+        plan_status::GOAL_IN_COLLISION,
+        "{}",
+        read_text(&r.reason)
+    );
+    assert!(read_text(&r.reason).contains("virtual collision"));
+}
+
+#[test]
+fn the_thesis_spread_around_this_goal_is_too_uncertain_to_plan_blind() {
+    // 3 sigma of 6.7.4 sweeps the arm through more than the goal's clearance.
+    let p = planner(conrod_model());
+    let spread = [
+        0.025,
+        0.025,
+        0.05,
+        20f64.to_radians(),
+        20f64.to_radians(),
+        10f64.to_radians(),
+    ];
+    let r = answer(&p, &request(spread));
+    assert_eq!(
+        r.status,
+        plan_status::POSE_TOO_UNCERTAIN,
+        "{}",
+        read_text(&r.reason)
+    );
+    assert!(read_text(&r.reason).starts_with("pose too uncertain"));
+}
