@@ -4,7 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use cavs_tests::{Proc, config, scratch, unique_ns};
+use cavs_tests::{Proc, config, run_to_end, scratch, unique_ns};
 use common::bus::{Bus, PlanCheck};
 use common::config::Scenario;
 use common::msg::{PlanRequest, Pose, plan_status, plan_uncertainty, read_text};
@@ -83,4 +83,48 @@ fn planner_serves_plans_and_refuses_bad_requests() {
         "{log}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The planning tools on the conrod scene: the IK table names the chosen
+/// solution (Fig. 5.4), every servoed goal lies in the nonlinear bounds
+/// (Figs. 6.11-6.13), and a bad option is one line and a non-zero exit.
+#[test]
+fn planner_tools_report_ik_choice_and_bounds_that_hold() {
+    let scenario = config("conrod.toml");
+    let scenario_arg = scenario.to_str().expect("utf-8 path");
+    let (status, out, err) = run_to_end(
+        "planner",
+        &["ik", "--scenario", scenario_arg],
+        Duration::from_secs(60),
+    );
+    assert!(status.success(), "{err}");
+    assert!(out.contains("8 geometric IK solutions"), "{out}");
+    assert!(out.contains("<- most robustly visible"), "{out}");
+    let (status, out, err) = run_to_end(
+        "planner",
+        &[
+            "bounds",
+            "--scenario",
+            scenario_arg,
+            "--samples",
+            "40",
+            "--draw",
+            "uniform",
+        ],
+        Duration::from_secs(120),
+    );
+    assert!(status.success(), "{err}");
+    let summary = out.lines().last().unwrap_or_default().to_string();
+    assert!(
+        summary.starts_with("40 servoed goals")
+            && summary.contains("40 inside the nonlinear bounds"),
+        "{out}"
+    );
+    let (status, _, err) = run_to_end(
+        "planner",
+        &["bounds", "--scenario", scenario_arg, "--k-sigma=-1"],
+        Duration::from_secs(30),
+    );
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(err.contains("--k-sigma -1"), "{err}");
 }

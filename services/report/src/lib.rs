@@ -10,6 +10,7 @@ pub mod data;
 pub mod draw;
 pub mod html;
 pub mod image_paths;
+pub mod joint_bounds;
 pub mod latency;
 pub mod pose;
 pub mod series;

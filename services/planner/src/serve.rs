@@ -1,0 +1,119 @@
+//! `planner serve`: the roadmap built once, then `{ns}/planning/plan` answered.
+
+use common::bus::{Bus, PlanCheck, SHUTDOWN_POLL, install_shutdown_handler, shutdown_requested};
+use common::cli::{CommonArgs, fatal};
+use common::config::Scenario;
+use common::msg::{plan_status, process_state, read_text};
+use common::robot::ArmModel;
+use common::timing::now_ns;
+use dcc::CollisionModel;
+use nalgebra::Point3;
+use planner::ik_selection::Roi;
+use planner::prm::{PrmOptions, Roadmap, SweepBound};
+use planner::service::{PlannerModel, answer};
+
+#[derive(Debug, clap::Args)]
+pub struct ServeArgs {
+    #[command(flatten)]
+    pub common: CommonArgs,
+    /// Roadmap configurations sampled at start (kept when collision free).
+    #[arg(long, default_value_t = 600)]
+    pub vertices: usize,
+    /// Seed of the roadmap: the same seed gives the same roadmap.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The object must stay this far inside the image border along a path kept in view, px.
+    #[arg(long, default_value_t = 20.0)]
+    pub roi_margin_px: f64,
+    /// The goal box may grow to this factor of the closed-loop bounds (eq. 6.60, >= 1).
+    #[arg(long, default_value_t = 1.5)]
+    pub max_box_growth: f64,
+}
+
+pub fn serve(args: &ServeArgs) {
+    let fail = |e: &dyn std::fmt::Display| -> ! { fatal("planner", e) };
+    let file = args.common.scenario.display().to_string();
+    let s = Scenario::load_or_exit(&args.common.scenario);
+    if !(args.max_box_growth.is_finite() && args.max_box_growth >= 1.0) {
+        fail(&format!(
+            "--max-box-growth {}: expected a number >= 1",
+            args.max_box_growth
+        ));
+    }
+    let collision = CollisionModel::new(&s.model.collision)
+        .unwrap_or_else(|e| fail(&format!("{file}: key `model.collision`: {e}")));
+    let options = PrmOptions {
+        vertex_samples: args.vertices,
+        bound: SweepBound::PerPartSegment,
+        ..PrmOptions::default()
+    };
+    let started = now_ns();
+    let roadmap = Roadmap::build(&collision, &options, args.seed)
+        .unwrap_or_else(|e| fail(&format!("roadmap: {e}")));
+    let st = roadmap.stats();
+    tracing::info!(
+        "roadmap: {} of {} vertices kept, {} of {} edges certified, in {:.2} s",
+        st.vertices_kept,
+        st.vertices_tried,
+        st.edges_certified,
+        st.edges_tried,
+        (now_ns() - started) as f64 * 1e-9
+    );
+    let model = PlannerModel {
+        arm: ArmModel::crs_a465(),
+        camera: s.model.camera,
+        e_t_c: s
+            .model
+            .e_t_c
+            .to_isometry()
+            .unwrap_or_else(|e| fail(&format!("{file}: key `model.e_t_c`: {e}"))),
+        object_points_m: s
+            .model
+            .object_points_m
+            .iter()
+            .map(|p| Point3::from(*p))
+            .collect(),
+        collision,
+        roadmap,
+        roi: Roi::from_image(&s.model.camera, args.roi_margin_px)
+            .unwrap_or_else(|e| fail(&format!("--roi-margin-px: {e}"))),
+        max_box_growth: args.max_box_growth,
+    };
+    if let Err(e) = install_shutdown_handler() {
+        fail(&e);
+    }
+    let bus = Bus::open(&args.common.ns, "planner").unwrap_or_else(|e| fail(&e));
+    let server = bus.server::<PlanCheck>().unwrap_or_else(|e| fail(&e));
+    let mut status = bus.status_reporter(0).unwrap_or_else(|e| fail(&e));
+    status.set_state(process_state::RUNNING);
+    let _ = status.publish_now();
+    tracing::info!("planner serving {}/planning/plan", args.common.ns);
+    while !shutdown_requested() {
+        let _ = status.tick();
+        let served = server.serve_for(SHUTDOWN_POLL, |request| {
+            let woke = now_ns();
+            let response = answer(&model, request);
+            let why = read_text(&response.reason);
+            if response.status == plan_status::PLANNED {
+                tracing::info!("plan {}: {why}", request.header.seq);
+            } else {
+                tracing::warn!(
+                    "plan {}: {}: {why}",
+                    request.header.seq,
+                    plan_status::name(response.status)
+                );
+                status.record_error(&why);
+            }
+            status.record_cycle(
+                woke.saturating_sub(request.header.stamp_ns),
+                now_ns() - woke,
+            );
+            response
+        });
+        if let Err(e) = served {
+            fail(&e);
+        }
+    }
+    status.set_state(process_state::FINISHED);
+    let _ = status.publish_now();
+}
