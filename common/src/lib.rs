@@ -14,6 +14,7 @@ pub mod pnp;
 pub mod record;
 pub mod reference;
 pub mod robot;
+pub mod servo;
 pub mod thesis;
 pub mod timing;
 pub mod trajectory;

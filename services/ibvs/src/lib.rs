@@ -44,7 +44,7 @@
 //! it binds) and `stop_command` brakes within the acceleration limits.
 
 use common::camera::{CameraIntrinsics, MIN_DEPTH_M, interaction_matrix};
-use common::robot::{ArmModel, JointVector, dls_inverse, dls_inverse_dyn};
+use common::robot::{ArmModel, JointVector};
 use common::trajectory::{CommandLimits, JointRef, velocity_command};
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Vector6};
 
@@ -132,6 +132,15 @@ pub enum IbvsError {
     NotFinite,
 }
 
+impl From<common::servo::LawError> for IbvsError {
+    fn from(e: common::servo::LawError) -> Self {
+        match e {
+            common::servo::LawError::Dls(what) => IbvsError::Dls(what),
+            common::servo::LawError::NotFinite => IbvsError::NotFinite,
+        }
+    }
+}
+
 impl IbvsModel {
     /// Depth Z_i (m) of every model point in the camera at `q_exposure`
     /// through the model `b_t_o`; `None` behind or too near the camera.
@@ -183,21 +192,15 @@ impl IbvsModel {
     }
 }
 
-/// v_c = -lambda L^+ e with the DLS inverse (eqs. 3.21, C.1, C.3).
+/// v_c = -lambda L^+ e with the DLS inverse (eqs. 3.21, C.1, C.3;
+/// `common::servo`).
 pub fn camera_twist(
     l: &DMatrix<f64>,
     e: &DVector<f64>,
     gains: &IbvsGains,
 ) -> Result<Vector6<f64>, IbvsError> {
-    let l_inv = dls_inverse_dyn(l, gains.dls_kappa_max, gains.dls_eps)
-        .ok_or(IbvsError::Dls("the interaction matrix L"))?;
-    let v = -gains.lambda_per_s * (l_inv * e);
-    let twist = Vector6::from_column_slice(v.as_slice());
-    twist
-        .iter()
-        .all(|c| c.is_finite())
-        .then_some(twist)
-        .ok_or(IbvsError::NotFinite)
+    common::servo::camera_twist(l, e, gains.lambda_per_s, gains.dls_kappa_max, gains.dls_eps)
+        .map_err(IbvsError::from)
 }
 
 /// qd = J_c(q)^+ v_c with the DLS inverse of the model camera Jacobian.
@@ -207,15 +210,15 @@ pub fn joint_velocity(
     camera_twist: &Vector6<f64>,
     gains: &IbvsGains,
 ) -> Result<JointVector, IbvsError> {
-    let j_c = model.arm.jacobian_camera(q, &model.e_t_c);
-    let j_inv = dls_inverse(&j_c, gains.dls_kappa_max, gains.dls_eps)
-        .ok_or(IbvsError::Dls("the camera Jacobian J_c"))?;
-    let qd = j_inv * camera_twist;
-    let qd: JointVector = std::array::from_fn(|i| qd[i]);
-    qd.iter()
-        .all(|v| v.is_finite())
-        .then_some(qd)
-        .ok_or(IbvsError::NotFinite)
+    common::servo::joint_velocity(
+        &model.arm,
+        q,
+        &model.e_t_c,
+        camera_twist,
+        gains.dls_kappa_max,
+        gains.dls_eps,
+    )
+    .map_err(IbvsError::from)
 }
 
 /// Scales the whole qd by one factor s in (0, 1] so that |qd_j| <= limit_j

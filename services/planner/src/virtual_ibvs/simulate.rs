@@ -2,9 +2,7 @@
 
 use common::camera::{CameraIntrinsics, MIN_DEPTH_M, interaction_matrix};
 use common::msg::{JOINTS, Joints};
-use common::robot::{
-    ArmModel, DLS_EPS_DEFAULT, DLS_KAPPA_MAX_DEFAULT, dls_inverse, dls_inverse_dyn,
-};
+use common::robot::{ArmModel, DLS_EPS_DEFAULT, DLS_KAPPA_MAX_DEFAULT};
 use nalgebra::{DMatrix, DVector, Isometry3, Point3};
 use thiserror::Error;
 
@@ -348,10 +346,8 @@ fn joint_step(
     options: &VirtualIbvsOptions,
 ) -> Option<Joints> {
     let (kappa, eps) = (options.dls_kappa_max, options.dls_eps);
-    let v_c = -options.lambda_per_s * (dls_inverse_dyn(l, kappa, eps)? * e);
-    let v_c = nalgebra::Vector6::from_column_slice(v_c.as_slice());
-    let j_c = scene.arm.jacobian_camera(q, &scene.e_t_c);
-    let qd = dls_inverse(&j_c, kappa, eps)? * v_c;
+    let v_c = common::servo::camera_twist(l, e, options.lambda_per_s, kappa, eps).ok()?;
+    let qd = common::servo::joint_velocity(&scene.arm, q, &scene.e_t_c, &v_c, kappa, eps).ok()?;
     let mut dq: Joints = std::array::from_fn(|j| options.dt_s * qd[j]);
     let largest = dq.iter().map(|v| v.abs()).fold(0.0, f64::max);
     if !largest.is_finite() {
