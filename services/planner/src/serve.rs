@@ -9,7 +9,7 @@ use common::timing::now_ns;
 use dcc::CollisionModel;
 use nalgebra::Point3;
 use planner::ik_selection::Roi;
-use planner::prm::{PrmOptions, Roadmap, SweepBound};
+use planner::prm::{JointMetric, PrmOptions, Roadmap, SweepBound};
 use planner::service::{PlannerModel, answer};
 
 #[derive(Debug, clap::Args)]
@@ -19,6 +19,10 @@ pub struct ServeArgs {
     /// Roadmap configurations sampled at start (kept when collision free).
     #[arg(long, default_value_t = 600)]
     pub vertices: usize,
+    /// Longest roadmap edge, as the sweep sum_j r_j |dq_j| of eq. 6.43, m
+    /// (shorter edges make a sparser roadmap; each is certified in pieces).
+    #[arg(long, default_value_t = 1.5)]
+    pub max_edge_m: f64,
     /// Seed of the roadmap: the same seed gives the same roadmap.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -45,6 +49,9 @@ pub fn serve(args: &ServeArgs) {
     let options = PrmOptions {
         vertex_samples: args.vertices,
         bound: SweepBound::PerPartSegment,
+        metric: JointMetric::SweepWeightedM {
+            max_edge_m: args.max_edge_m,
+        },
         ..PrmOptions::default()
     };
     let started = now_ns();

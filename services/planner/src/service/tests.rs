@@ -14,18 +14,28 @@ use super::{PlannerModel, answer};
 use crate::ik_selection::Roi;
 use crate::prm::{JointMetric, PrmOptions, Roadmap, SweepBound};
 
+fn load(name: &str) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../config")
+        .join(name);
+    Scenario::load(&path).unwrap_or_else(|e| panic!("config/{name}: {e}"))
+}
+
 fn scenario() -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/conrod.toml");
-    Scenario::load(&path).expect("config/conrod.toml loads")
+    load("conrod.toml")
 }
 
 fn planner(collision: CollisionModel) -> PlannerModel {
+    planner_with(collision, 150)
+}
+
+fn planner_with(collision: CollisionModel, vertex_samples: usize) -> PlannerModel {
     let s = scenario();
     let options = PrmOptions {
-        vertex_samples: 150,
+        vertex_samples,
         neighbours: 8,
         connect_neighbours: 8,
-        metric: JointMetric::SweepWeightedM { max_edge_m: 0.8 },
+        metric: JointMetric::SweepWeightedM { max_edge_m: 1.5 },
         bisection_depth: 5,
         bound: SweepBound::PerPartSegment,
         region: None,
@@ -184,4 +194,25 @@ fn the_thesis_spread_around_this_goal_is_too_uncertain_to_plan_blind() {
         read_text(&r.reason)
     );
     assert!(read_text(&r.reason).starts_with("pose too uncertain"));
+}
+
+/// config/blocked.toml: the bar refuses the direct segment to the taught
+/// view, and the roadmap goes around it, every segment certified.
+#[test]
+fn the_blocked_route_is_planned_around_the_bar() {
+    let blocked = CollisionModel::new(&load("blocked.toml").model.collision).expect("geometry");
+    let p = planner_with(blocked, 600);
+    let r = answer(&p, &request(SMALL));
+    let why = read_text(&r.reason);
+    assert_eq!(r.status, plan_status::PLANNED, "{why}");
+    let n = r.waypoints as usize;
+    assert!(
+        !p.roadmap
+            .segment_certified(&r.path_rad[0], &r.path_rad[n - 1]),
+        "the bar does not block the direct segment"
+    );
+    assert!(n >= 3, "{why}");
+    for w in r.path_rad[..n].windows(2) {
+        assert!(p.roadmap.segment_certified(&w[0], &w[1]), "{w:?}");
+    }
 }
