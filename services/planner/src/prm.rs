@@ -18,7 +18,7 @@
 mod metric;
 mod options;
 mod query;
-mod sweep;
+pub(crate) mod sweep;
 #[cfg(test)]
 mod tests;
 

@@ -8,9 +8,18 @@
 //! with d'(q) = d(q) - margin - tolerance (the DCC's usable distance),
 //! sweep < d'(q_hat) gives d'(q) > 0 on all of B: eq. 6.43 with the unknown
 //! closed-loop end's distance set to 0 (eq. 6.60), as in dcc's centred box.
+//!
+//! When that fails, the box is tried with the roadmap's per-part travel
+//! bound taken from the goal end alone (`prm::sweep::part_reach_bound_m`):
+//! each robot part against its own clearance and its own distance to each
+//! joint axis at q_hat, instead of the robot-wide r_j against the robot's
+//! smallest clearance. It never refuses a box the r_j test certifies.
 
 use common::robot::{JointLimits, JointVector};
 use dcc::{CollisionModel, DynamicCollisionCheck, JointBox};
+
+use crate::prm::SweepBound;
+use crate::prm::sweep::SegmentCertifier;
 
 use super::{
     BoundsError, ClosedLoopGoal, GoalFailure, NonlinearBounds, NonlinearOptions, PoseDelta,
@@ -35,6 +44,8 @@ pub struct DccBox {
     /// `certified` is `bounds` scaled about q_hat by this (>= 1), then
     /// clipped to the joint limits.
     pub growth: f64,
+    /// Certified by the per-part bound (the r_j sweep alone did not suffice).
+    pub per_part: bool,
 }
 
 /// Why no certified box contains the bounds: the pose estimate is too
@@ -155,34 +166,74 @@ pub fn certify_bounds(
     let radii = model.radius_bounds();
     let bounds_sweep = sweep_m(&radii, q_goal_rad, bounds);
     if bounds_sweep.is_nan() || bounds_sweep >= usable_distance_m {
-        return too_uncertain(TooUncertain::SweepExceedsClearance {
-            sweep_m: bounds_sweep,
+        let per_part = SegmentCertifier::new(model.clone(), SweepBound::PerPartSegment, 0);
+        let centre = per_part.sample(q_goal_rad);
+        let passes = |growth: f64| {
+            let grown = grow(q_goal_rad, bounds, limits, growth);
+            per_part.box_passes(&centre, &reach_rad(q_goal_rad, &grown))
+        };
+        if !passes(1.0) {
+            return too_uncertain(TooUncertain::SweepExceedsClearance {
+                sweep_m: bounds_sweep,
+                usable_distance_m,
+            });
+        }
+        // Passing is monotone in the growth (the reach only grows): bisect.
+        let (mut ok, mut bad) = (1.0, max_growth);
+        if passes(max_growth) {
+            ok = max_growth;
+        } else {
+            for _ in 0..GROWTH_BISECTIONS {
+                let mid = 0.5 * (ok + bad);
+                if passes(mid) { ok = mid } else { bad = mid }
+            }
+        }
+        let certified = grow(q_goal_rad, bounds, limits, ok);
+        return Ok(Certification::Certified(DccBox {
+            certified,
+            bounds: *bounds,
+            sweep_m: sweep_m(&radii, q_goal_rad, &certified),
             usable_distance_m,
-        });
+            growth: ok,
+            per_part: true,
+        }));
     }
     let growth = if bounds_sweep > 0.0 {
         (SHARE_BELOW_BOUND * usable_distance_m / bounds_sweep).clamp(1.0, max_growth)
     } else {
         max_growth
     };
-    // The limits and the finite bounds were checked above, so each clamp
-    // range is ordered.
-    let (q, lo, hi) = (q_goal_rad, &bounds.lower_rad, &bounds.upper_rad);
-    let certified = JointBox {
-        lower_rad: std::array::from_fn(|j| {
-            (q[j] - growth * (q[j] - lo[j])).clamp(limits.q_min_rad[j], lo[j])
-        }),
-        upper_rad: std::array::from_fn(|j| {
-            (q[j] + growth * (hi[j] - q[j])).clamp(hi[j], limits.q_max_rad[j])
-        }),
-    };
+    let certified = grow(q_goal_rad, bounds, limits, growth);
     Ok(Certification::Certified(DccBox {
         certified,
         bounds: *bounds,
         sweep_m: sweep_m(&radii, q_goal_rad, &certified),
         usable_distance_m,
         growth,
+        per_part: false,
     }))
+}
+
+/// Bisections of the per-part box growth.
+const GROWTH_BISECTIONS: usize = 20;
+
+/// `bounds` scaled about q by `growth`, clipped to the limits (which the
+/// bounds lie inside, checked before, so each clamp range is ordered).
+fn grow(q: &JointVector, bounds: &JointBox, limits: &JointLimits, growth: f64) -> JointBox {
+    let (lo, hi) = (&bounds.lower_rad, &bounds.upper_rad);
+    JointBox {
+        lower_rad: std::array::from_fn(|j| {
+            (q[j] - growth * (q[j] - lo[j])).clamp(limits.q_min_rad[j], lo[j])
+        }),
+        upper_rad: std::array::from_fn(|j| {
+            (q[j] + growth * (hi[j] - q[j])).clamp(hi[j], limits.q_max_rad[j])
+        }),
+    }
+}
+
+/// Per joint, how far the box reaches from q.
+fn reach_rad(q: &JointVector, b: &JointBox) -> JointVector {
+    std::array::from_fn(|j| (q[j] - b.lower_rad[j]).max(b.upper_rad[j] - q[j]))
 }
 
 /// The whole of 6.7.3-6.7.5: nonlinear bounds for `delta`, then eq. 6.60

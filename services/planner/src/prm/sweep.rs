@@ -249,3 +249,44 @@ pub(crate) fn part_travel_bound_m(
     }
     downstream_m
 }
+
+/// The one-ended L_P for every segment from a box's centre q_c to any q in
+/// it: with |dq_j| <= h_j (the box's reach from q_c) and only the centre's
+/// axis distances known, rho_j = min(D_j^P(q_c) + S_j, r_j), which grows with
+/// every |dq_i|, so L_P(h) bounds L_P(q - q_c) for every q in the box and
+/// d'_P(q) >= d'_P(q_c) - L_P(h) (step 3 of the module doc with one end).
+pub(crate) fn part_reach_bound_m(
+    reach_rad: &Joints,
+    radii_m: &Joints,
+    moved: usize,
+    centre_axis_m: &Joints,
+) -> f64 {
+    let mut downstream_m = 0.0;
+    for j in (0..moved).rev() {
+        let rho = (centre_axis_m[j] + downstream_m).min(radii_m[j]);
+        downstream_m += reach_rad[j] * rho;
+    }
+    downstream_m
+}
+
+impl SegmentCertifier {
+    /// Whether every configuration within `reach_rad` per joint of the
+    /// sample's q keeps every part clear by more than the margin: for each
+    /// part, [`part_reach_bound_m`] < d'_P(q). `false` for a sample taken
+    /// with `RadiusBounds` (no per-part data) or any NaN.
+    pub fn box_passes(&self, centre: &Sample, reach_rad: &Joints) -> bool {
+        if centre.part_usable_m.len() != self.model.parts().len() {
+            return false;
+        }
+        self.model.parts().iter().enumerate().all(|(pi, part)| {
+            let reach_m = part_reach_bound_m(
+                reach_rad,
+                &self.radii_m,
+                part.frame.min(JOINTS),
+                &centre.part_axis_m[pi],
+            );
+            // Written so that NaN fails.
+            reach_m < centre.part_usable_m[pi]
+        })
+    }
+}

@@ -261,3 +261,41 @@ fn certify_bounds_rejects_bad_input() {
         1.0
     )));
 }
+
+/// How much of the 6.7.4 box the conrod goal's box can certify, by the r_j
+/// sweep alone and with the per-part bound (reported; the per-part bound
+/// must never certify less).
+#[test]
+fn the_per_part_bound_certifies_at_least_the_radius_fraction_of_the_thesis_box() {
+    let goal = planner_goal();
+    let q = goal.q_goal_rad();
+    let model = CollisionModel::new(&conrod().model.collision).expect("geometry");
+    let limits = goal.arm().limits();
+    let largest = |per_part_allowed: bool| {
+        let mut best = 0.0;
+        for k in 1..=20 {
+            let fraction = 0.01 * f64::from(k);
+            let delta = PoseDelta::thesis_6_7_4().scaled(fraction).expect("valid");
+            let Ok(bounds) = goal.nonlinear_bounds(&delta, &NonlinearOptions::default()) else {
+                break;
+            };
+            let verdict =
+                certify_bounds(&bounds.joint_box(), &q, limits, &model, 1.0).expect("valid");
+            let ok = verdict
+                .certified()
+                .is_some_and(|b| per_part_allowed || !b.per_part);
+            if !ok {
+                break;
+            }
+            best = fraction;
+        }
+        best
+    };
+    let (by_radius, by_part) = (largest(false), largest(true));
+    eprintln!(
+        "conrod goal box: {:.0} % of the 6.7.4 box by r_j, {:.0} % with the per-part bound",
+        100.0 * by_radius,
+        100.0 * by_part
+    );
+    assert!(by_part >= by_radius);
+}

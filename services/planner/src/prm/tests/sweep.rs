@@ -96,3 +96,52 @@ fn per_part_certificates_are_sound_and_include_eq_6_43() {
     println!("oracle-free {free}: eq. 6.43 certifies {by_radius}, per-part {by_part}");
     assert!(by_part > by_radius, "{by_part} <= {by_radius}");
 }
+
+/// The one-ended box certificate of the goal box (eq. 6.60 with the per-part
+/// bound): every certified box keeps the margin at its 64 corners and at
+/// random interior points by the oracle, and it certifies at least every box
+/// the r_j test does (and more of them).
+#[test]
+fn per_part_boxes_keep_the_margin_and_include_the_radius_test() {
+    let model = model_with_bar();
+    let oracle = Oracle::new(&model);
+    let certifier = SegmentCertifier::new(model.clone(), SweepBound::PerPartSegment, 0);
+    let radii = model.radius_bounds();
+    let mut rng = StdRng::seed_from_u64(61);
+    let (mut by_radius, mut by_part) = (0, 0);
+    for _ in 0..env_count("PRM_TEST_BOXES", 300) {
+        let (q, _) = random_segment(&mut rng, 0.0);
+        let scale = 10f64.powf(rng.random_range(-3.0..-0.7));
+        let reach: Joints = std::array::from_fn(|_| scale * rng.random_range(0.0..=1.0));
+        let centre = certifier.sample(&q);
+        let sweep: f64 = (0..6).map(|j| radii[j] * reach[j]).sum();
+        let radius_ok = centre.usable_m > 0.0 && sweep < centre.usable_m;
+        let part_ok = certifier.box_passes(&centre, &reach);
+        assert!(
+            !radius_ok || part_ok,
+            "the r_j test certifies a box the per-part test refuses at {q:?}"
+        );
+        by_radius += usize::from(radius_ok);
+        by_part += usize::from(part_ok);
+        if !part_ok {
+            continue;
+        }
+        for c in 0..64 {
+            let corner: Joints = std::array::from_fn(|j| {
+                q[j] + if c & (1 << j) == 0 {
+                    -reach[j]
+                } else {
+                    reach[j]
+                }
+            });
+            oracle.assert_free(&corner);
+        }
+        for _ in 0..32 {
+            let inside: Joints =
+                std::array::from_fn(|j| q[j] + reach[j] * rng.random_range(-1.0..=1.0));
+            oracle.assert_free(&inside);
+        }
+    }
+    eprintln!("goal boxes certified: {by_radius} by r_j, {by_part} by the per-part bound");
+    assert!(by_part > by_radius, "{by_part} <= {by_radius}");
+}
