@@ -120,6 +120,34 @@ fn planner_tools_report_ik_choice_and_bounds_that_hold() {
             && summary.contains("40 inside the nonlinear bounds"),
         "{out}"
     );
+    // Figs. 5.8-5.10: the straight interpolation leaves the shrunk ROI, the
+    // virtual-IBVS vertices make every segment certified.
+    let (status, out, err) = run_to_end(
+        "planner",
+        &[
+            "visible",
+            "--scenario",
+            scenario_arg,
+            "--back-off-m",
+            "0.1",
+            "--roll-deg",
+            "-57.3",
+        ],
+        Duration::from_secs(60),
+    );
+    assert!(status.success(), "{err}");
+    assert!(
+        out.contains("straight joint interpolation: LeavesView"),
+        "{out}"
+    );
+    let segments: Vec<&str> = out
+        .lines()
+        .filter(|l| l.contains("segment certified"))
+        .collect();
+    assert!(
+        segments.len() >= 2 && segments.iter().all(|l| l.ends_with("true")),
+        "{out}"
+    );
     let (status, _, err) = run_to_end(
         "planner",
         &["bounds", "--scenario", scenario_arg, "--k-sigma=-1"],

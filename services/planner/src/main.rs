@@ -18,10 +18,16 @@
 //! servos on the model to convergence for seeded perturbations of the
 //! object pose, counts the goals inside each bound and with `--plot DIR`
 //! draws them per joint pair (thesis Figs. 6.11-6.13).
+//!
+//! `planner visible --scenario FILE` checks the straight joint interpolation
+//! to the taught view (optionally backed off or rolled) against a shrunk
+//! ROI with the DVC and inserts virtual-IBVS vertices until every segment is
+//! certified (thesis 5.6, Figs. 5.8-5.10).
 
 mod bounds_tool;
 mod ik_tool;
 mod serve;
+mod visible_tool;
 
 use clap::{Parser, Subcommand};
 use common::cli::init_logging;
@@ -40,6 +46,8 @@ enum Command {
     Ik(ik_tool::IkArgs),
     /// Closed-loop goal bounds under the 6.7.4 pose spread against servoed goals (thesis 6.7.3).
     Bounds(bounds_tool::BoundsArgs),
+    /// A path kept in a shrunk ROI by virtual-IBVS vertices (thesis 5.6, Figs. 5.8-5.10).
+    Visible(visible_tool::VisibleArgs),
     /// The planning service on {ns}/planning/plan.
     Serve(serve::ServeArgs),
 }
@@ -49,6 +57,7 @@ fn main() {
     match Args::parse().command {
         Command::Ik(args) => ik_tool::ik(&args),
         Command::Bounds(args) => bounds_tool::bounds(&args),
+        Command::Visible(args) => visible_tool::visible(&args),
         Command::Serve(args) => serve::serve(&args),
     }
 }
