@@ -22,11 +22,10 @@ use std::time::Instant;
 
 use common::config::Scenario;
 use common::msg::{Joints, PlanRequest, Pose, plan_status, plan_uncertainty, read_text};
-use common::robot::ArmModel;
 use common::timing::Summary;
 use dcc::{CollisionModel, DynamicCollisionCheck};
-use nalgebra::Point3;
-use planner::dvc::{DvcCheck, DvcConfig, DvcOutcome, Frustum, Roi};
+use planner::dvc::{DvcCheck, DvcOutcome, Roi};
+use planner::model_side::ModelSide;
 use planner::prm::{
     JointMetric, PrmOptions, QueryError, Roadmap, SweepBound, VisibilityRequirement,
 };
@@ -66,24 +65,10 @@ fn scenario() -> Scenario {
 /// at the model object pose (base frame) in the ROI frustum with a 2 cm
 /// near plane (`service`'s `DVC_NEAR_M`), default bisection depth 12.
 fn conrod_dvc(s: &Scenario) -> DvcCheck {
-    let b_t_o = s.model.object_pose.to_isometry().expect("object pose");
-    let points: Vec<Point3<f64>> = s
-        .model
-        .object_points_m
-        .iter()
-        .map(|p| b_t_o * Point3::from(*p))
-        .collect();
+    let side = ModelSide::from_scenario(s).expect("model side");
     let roi = Roi::from_image(&s.model.camera, s.model.mpc.fov_margin_px).expect("valid ROI");
-    let frustum = Frustum::new(&s.model.camera, &roi, Z_MIN_M).expect("valid frustum");
-    let e_t_c = s.model.e_t_c.to_isometry().expect("eTc");
-    DvcCheck::new(
-        ArmModel::crs_a465(),
-        e_t_c,
-        frustum,
-        points,
-        DvcConfig::default(),
-    )
-    .expect("valid check")
+    side.visibility_check(&side.b_t_o, &roi, Z_MIN_M)
+        .expect("valid check")
 }
 
 fn visible(dvc: &DvcCheck, q: &Joints) -> bool {
@@ -343,21 +328,9 @@ fn conrod_request(s: &Scenario, keep_visible: bool) -> PlanRequest {
 }
 
 fn planner_model(s: &Scenario, collision: CollisionModel, roadmap: Roadmap) -> PlannerModel {
-    PlannerModel {
-        arm: ArmModel::crs_a465(),
-        camera: s.model.camera,
-        e_t_c: s.model.e_t_c.to_isometry().expect("eTc"),
-        object_points_m: s
-            .model
-            .object_points_m
-            .iter()
-            .map(|p| Point3::from(*p))
-            .collect(),
-        collision,
-        roadmap,
-        roi: Roi::from_image(&s.model.camera, s.model.mpc.fov_margin_px).expect("ROI"),
-        max_box_growth: 1.0,
-    }
+    let side = ModelSide::from_scenario(s).expect("model side");
+    let roi = Roi::from_image(&s.model.camera, s.model.mpc.fov_margin_px).expect("ROI");
+    PlannerModel::new(side, collision, roadmap, roi, 1.0)
 }
 
 fn main() {

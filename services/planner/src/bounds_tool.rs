@@ -7,11 +7,12 @@ use std::path::PathBuf;
 use common::campaign::Perturbation;
 use common::cli::fatal;
 use common::config::Scenario;
-use common::robot::ArmModel;
-use nalgebra::{Point3, Vector6};
+use nalgebra::Vector6;
 use planner::bounds::{ClosedLoopGoal, NonlinearOptions, PoseDelta, PoseDeviation};
-use planner::ik_selection::desired_flange_pose;
-use planner::virtual_ibvs::{IbvsEnd, IbvsScene, VirtualIbvsOptions, features_px, simulate};
+use planner::model_side::ModelSide;
+use planner::virtual_ibvs::{
+    IbvsEnd, IbvsScene, VirtualIbvsOptions, features_px, joint_distance_rad, simulate,
+};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use report::joint_bounds::{JointBounds, write_joint_bounds};
@@ -59,25 +60,13 @@ pub fn bounds(args: &BoundsArgs) {
     }
     let file = args.scenario.display().to_string();
     let s = Scenario::load_or_exit(&args.scenario);
-    let pose = |what: &str, spec: &common::config::PoseSpec| {
-        spec.to_isometry()
-            .unwrap_or_else(|e| fail(&format!("{file}: key `{what}`: {e}")))
-    };
-    let e_t_c = pose("model.e_t_c", &s.model.e_t_c);
-    let b_t_o = pose("model.object_pose", &s.model.object_pose);
-    let o_t_c = pose("teach.camera_in_object", &s.teach.camera_in_object);
-    let arm = ArmModel::crs_a465();
-    let points: Vec<Point3<f64>> = s
-        .model
-        .object_points_m
-        .iter()
-        .map(|p| Point3::from(*p))
-        .collect();
+    let m = ModelSide::from_scenario(&s).unwrap_or_else(|e| fail(&format!("{file}: {e}")));
+    let (arm, e_t_c, b_t_o, o_t_c) = (&m.arm, m.e_t_c, m.b_t_o, m.o_t_c_desired);
     let scene_at = |b_t_o: &nalgebra::Isometry3<f64>| IbvsScene {
         arm: arm.clone(),
-        camera: s.model.camera,
+        camera: m.camera,
         e_t_c,
-        points_b_m: points.iter().map(|p| b_t_o * p).collect(),
+        points_b_m: m.points_in_base_m(b_t_o),
     };
     // Servoing converges to the view, not to a point: tight, then snapped to
     // the exact IK solution of its branch (the configuration it tends to).
@@ -88,11 +77,9 @@ pub fn bounds(args: &BoundsArgs) {
     };
     // The nominal goal: where servoing on the model from the start ends.
     let nominal = scene_at(&b_t_o);
-    let q_start = s.robot.q_start_rad;
-    let ik_goal = arm
-        .inverse_kinematics(&desired_flange_pose(&b_t_o, &o_t_c.inverse(), &e_t_c))
-        .into_iter()
-        .min_by(|a, b| distance(a, &q_start).total_cmp(&distance(b, &q_start)))
+    let q_start = m.q_start_rad;
+    let ik_goal = m
+        .nearest_goal(&b_t_o, &o_t_c, &q_start)
         .unwrap_or_else(|| fail(&format!("{file}: the taught view is out of reach")));
     let desired_px = features_px(&nominal, &ik_goal).unwrap_or_else(|e| fail(&e));
     let servoed = |b_t_o: &nalgebra::Isometry3<f64>| {
@@ -100,10 +87,8 @@ pub fn bounds(args: &BoundsArgs) {
             .ok()
             .filter(|t| t.end == IbvsEnd::Converged)
             .and_then(|t| t.q_rad.last().copied())?;
-        arm.inverse_kinematics(&desired_flange_pose(b_t_o, &o_t_c.inverse(), &e_t_c))
-            .into_iter()
-            .min_by(|a, b| distance(a, &q).total_cmp(&distance(b, &q)))
-            .filter(|exact| distance(exact, &q) < SAME_BRANCH_RAD)
+        m.nearest_goal(b_t_o, &o_t_c, &q)
+            .filter(|exact| joint_distance_rad(exact, &q) < SAME_BRANCH_RAD)
     };
     let q_goal = servoed(&b_t_o)
         .unwrap_or_else(|| fail(&"servoing on the model does not converge to the taught view"));
@@ -181,9 +166,6 @@ pub fn bounds(args: &BoundsArgs) {
         inside(&li_lo, &li_hi)
     );
     if let Some(dir) = &args.plot {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            fail(&format!("{}: {e}", dir.display()));
-        }
         let data = JointBounds {
             goals_rad: goals,
             linear_rad: (li_lo, li_hi),
@@ -193,17 +175,8 @@ pub fn bounds(args: &BoundsArgs) {
             "{}: servoed goals under the 6.7.4 spread and their bounds",
             s.scenario.name
         );
-        match write_joint_bounds(dir, "goal_bounds", &title, &data) {
-            Ok(files) => files.iter().for_each(|f| println!("wrote {}", f.display())),
-            Err(e) => fail(&e),
-        }
+        crate::save_plot(dir, |dir| {
+            write_joint_bounds(dir, "goal_bounds", &title, &data)
+        });
     }
-}
-
-fn distance(a: &[f64; 6], b: &[f64; 6]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
 }

@@ -4,13 +4,12 @@ use std::path::PathBuf;
 
 use common::cli::fatal;
 use common::config::Scenario;
-use common::robot::ArmModel;
 use dcc::CollisionModel;
-use nalgebra::Point3;
 use planner::ik_selection::{
     IkClass, IkSelection, Roi, Scene, SelectionOptions, select_most_visible,
 };
-use report::image_paths::{ImageFrame, PathPanel, write_image_paths};
+use planner::model_side::ModelSide;
+use report::image_paths::{PathPanel, write_image_paths};
 
 #[derive(Debug, clap::Args)]
 pub struct IkArgs {
@@ -32,37 +31,24 @@ pub fn ik(args: &IkArgs) {
     let fail = |e: &dyn std::fmt::Display| -> ! { fatal("planner", e) };
     let file = args.scenario.display().to_string();
     let s = Scenario::load_or_exit(&args.scenario);
-    let pose = |what: &str, spec: &common::config::PoseSpec| {
-        spec.to_isometry()
-            .unwrap_or_else(|e| fail(&format!("{file}: key `{what}`: {e}")))
-    };
-    let e_t_c = pose("model.e_t_c", &s.model.e_t_c);
-    let b_t_o = pose("model.object_pose", &s.model.object_pose);
-    let o_t_c_desired = pose("teach.camera_in_object", &s.teach.camera_in_object);
-    let points: Vec<Point3<f64>> = s
-        .model
-        .object_points_m
-        .iter()
-        .map(|p| Point3::from(*p))
-        .collect();
-    let arm = ArmModel::crs_a465();
+    let m = ModelSide::from_scenario(&s).unwrap_or_else(|e| fail(&format!("{file}: {e}")));
     let collision = CollisionModel::new(&s.model.collision)
         .unwrap_or_else(|e| fail(&format!("{file}: key `model.collision`: {e}")));
     let roi = Roi::from_image(&s.model.camera, args.roi_margin_px)
         .and_then(|r| r.shrunk_about_centre(args.roi_shrink))
         .unwrap_or_else(|e| fail(&format!("--roi-margin-px / --roi-shrink: {e}")));
     let scene = Scene {
-        arm: &arm,
-        camera: &s.model.camera,
-        e_t_c: &e_t_c,
-        b_t_o: &b_t_o,
-        o_points_m: &points,
+        arm: &m.arm,
+        camera: &m.camera,
+        e_t_c: &m.e_t_c,
+        b_t_o: &m.b_t_o,
+        o_points_m: &m.object_points_m,
     };
     let selection = select_most_visible(
         &scene,
         &collision,
-        &s.robot.q_start_rad,
-        &o_t_c_desired.inverse(),
+        &m.q_start_rad,
+        &m.o_t_c_desired.inverse(),
         &roi,
         &SelectionOptions::default(),
     )
@@ -125,10 +111,6 @@ fn print_table(selection: &IkSelection, roi: &Roi) {
 }
 
 fn plot(dir: &std::path::Path, s: &Scenario, roi: &Roi, selection: &IkSelection) {
-    let fail = |e: &dyn std::fmt::Display| -> ! { fatal("planner", e) };
-    if let Err(e) = std::fs::create_dir_all(dir) {
-        fail(&format!("{}: {e}", dir.display()));
-    }
     let panels: Vec<PathPanel> = selection
         .candidates
         .iter()
@@ -152,21 +134,12 @@ fn plot(dir: &std::path::Path, s: &Scenario, roi: &Roi, selection: &IkSelection)
             })
         })
         .collect();
-    let frame = ImageFrame {
-        width_px: f64::from(s.model.camera.width_px),
-        height_px: f64::from(s.model.camera.height_px),
-        roi_px: [roi.u_min_px, roi.u_max_px, roi.v_min_px, roi.v_max_px],
-    };
+    let frame = crate::image_frame(&s.model.camera, roi);
     let title = format!(
         "{}: image trajectories of the in-limit IK solutions",
         s.scenario.name
     );
-    match write_image_paths(dir, "ik_paths", &title, frame, &panels) {
-        Ok(files) => {
-            for f in files {
-                println!("wrote {}", f.display());
-            }
-        }
-        Err(e) => fail(&e),
-    }
+    crate::save_plot(dir, |dir| {
+        write_image_paths(dir, "ik_paths", &title, frame, &panels)
+    });
 }

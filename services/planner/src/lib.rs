@@ -7,6 +7,7 @@
 pub mod bounds;
 pub mod dvc;
 pub mod ik_selection;
+pub mod model_side;
 pub mod prm;
 pub mod service;
 pub mod virtual_ibvs;

@@ -29,8 +29,13 @@ mod ik_tool;
 mod serve;
 mod visible_tool;
 
+use std::path::{Path, PathBuf};
+
 use clap::{Parser, Subcommand};
-use common::cli::init_logging;
+use common::camera::CameraIntrinsics;
+use common::cli::{fatal, init_logging};
+use planner::ik_selection::Roi;
+use report::image_paths::ImageFrame;
 
 /// Planning on a scenario's model: the planning service and its tools.
 #[derive(Debug, Parser)]
@@ -59,5 +64,26 @@ fn main() {
         Command::Bounds(args) => bounds_tool::bounds(&args),
         Command::Visible(args) => visible_tool::visible(&args),
         Command::Serve(args) => serve::serve(&args),
+    }
+}
+
+/// Creates `dir`, draws into it, and prints the files written; a failure
+/// is one line and exit 1.
+fn save_plot(dir: &Path, draw: impl FnOnce(&Path) -> Result<Vec<PathBuf>, String>) {
+    if let Err(e) = std::fs::create_dir_all(dir) {
+        fatal("planner", format!("{}: {e}", dir.display()));
+    }
+    match draw(dir) {
+        Ok(files) => files.iter().for_each(|f| println!("wrote {}", f.display())),
+        Err(e) => fatal("planner", e),
+    }
+}
+
+/// The model camera's image with `roi` drawn in it.
+fn image_frame(camera: &CameraIntrinsics, roi: &Roi) -> ImageFrame {
+    ImageFrame {
+        width_px: f64::from(camera.width_px),
+        height_px: f64::from(camera.height_px),
+        roi_px: [roi.u_min_px, roi.u_max_px, roi.v_min_px, roi.v_max_px],
     }
 }

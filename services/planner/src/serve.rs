@@ -4,11 +4,10 @@ use common::bus::{Bus, PlanCheck, SHUTDOWN_POLL, install_shutdown_handler, shutd
 use common::cli::{CommonArgs, fatal};
 use common::config::Scenario;
 use common::msg::{plan_status, process_state, read_text};
-use common::robot::ArmModel;
 use common::timing::now_ns;
 use dcc::CollisionModel;
-use nalgebra::Point3;
 use planner::ik_selection::Roi;
+use planner::model_side::ModelSide;
 use planner::prm::{JointMetric, PrmOptions, Roadmap, SweepBound};
 use planner::service::{PlannerModel, answer};
 
@@ -66,26 +65,10 @@ pub fn serve(args: &ServeArgs) {
         st.edges_tried,
         (now_ns() - started) as f64 * 1e-9
     );
-    let model = PlannerModel {
-        arm: ArmModel::crs_a465(),
-        camera: s.model.camera,
-        e_t_c: s
-            .model
-            .e_t_c
-            .to_isometry()
-            .unwrap_or_else(|e| fail(&format!("{file}: key `model.e_t_c`: {e}"))),
-        object_points_m: s
-            .model
-            .object_points_m
-            .iter()
-            .map(|p| Point3::from(*p))
-            .collect(),
-        collision,
-        roadmap,
-        roi: Roi::from_image(&s.model.camera, args.roi_margin_px)
-            .unwrap_or_else(|e| fail(&format!("--roi-margin-px: {e}"))),
-        max_box_growth: args.max_box_growth,
-    };
+    let side = ModelSide::from_scenario(&s).unwrap_or_else(|e| fail(&format!("{file}: {e}")));
+    let roi = Roi::from_image(&s.model.camera, args.roi_margin_px)
+        .unwrap_or_else(|e| fail(&format!("--roi-margin-px: {e}")));
+    let model = PlannerModel::new(side, collision, roadmap, roi, args.max_box_growth);
     if let Err(e) = install_shutdown_handler() {
         fail(&e);
     }

@@ -6,40 +6,55 @@
 //! and the collision-free goal box the servoing continues in (6.7.2-6.7.5,
 //! eqs. 6.51-6.61). Pure: the roadmap is built once by the caller.
 
-use common::camera::CameraIntrinsics;
 use common::msg::{
     MAX_PATH_WAYPOINTS, PlanRequest, PlanResponse, plan_status, plan_uncertainty, write_text,
 };
-use common::robot::ArmModel;
 use dcc::CollisionModel;
-use nalgebra::{Isometry3, Matrix6, Point3};
+use nalgebra::{Isometry3, Matrix6};
 
 use crate::bounds::{
     Certification, ClosedLoopGoal, EkfPose, NonlinearOptions, PoseDelta, UncertaintySource,
     certify_closed_loop,
 };
-use crate::dvc::{DvcCheck, DvcConfig, Frustum};
 use crate::ik_selection::{
     IkClass, IkSelection, NoSolution, Roi, Scene, SelectionOptions, select_most_visible,
 };
+use crate::model_side::ModelSide;
 use crate::prm::{QueryError, Roadmap, VisibilityRequirement};
+use crate::virtual_ibvs::joint_distance_rad;
 
 /// Points nearer the camera than this are not "in view" for the DVC, m.
 const DVC_NEAR_M: f64 = 0.02;
 
 /// What the planner believes of the world (the scenario's model side).
 pub struct PlannerModel {
-    pub arm: ArmModel,
-    pub camera: CameraIntrinsics,
-    pub e_t_c: Isometry3<f64>,
-    /// The object's points in its own frame, m.
-    pub object_points_m: Vec<Point3<f64>>,
+    /// Arm, camera, eTc and object points (the request brings the poses).
+    pub side: ModelSide,
     pub collision: CollisionModel,
     pub roadmap: Roadmap,
     /// The image region the object must stay in (5.10-5.11).
     pub roi: Roi,
     /// The goal box may grow to this factor of the bounds (eq. 6.60).
     pub max_box_growth: f64,
+}
+
+impl PlannerModel {
+    /// The planner on the scenario's model side.
+    pub fn new(
+        side: ModelSide,
+        collision: CollisionModel,
+        roadmap: Roadmap,
+        roi: Roi,
+        max_box_growth: f64,
+    ) -> Self {
+        PlannerModel {
+            side,
+            collision,
+            roadmap,
+            roi,
+            max_box_growth,
+        }
+    }
 }
 
 /// Answers `request` (never panics: a malformed one is `BAD_REQUEST`).
@@ -77,7 +92,6 @@ fn plan(
     let b_t_o = request.b_t_o.to_isometry();
     let o_t_c_desired = request.o_t_c_desired.to_isometry();
     let q_start = request.q_start_rad;
-    let object_b: Vec<Point3<f64>> = model.object_points_m.iter().map(|p| b_t_o * p).collect();
     let keep_visible = request.keep_visible != 0;
     let selection = choose_goal(model, &b_t_o, &o_t_c_desired, &q_start)?;
     let goal = pick(&selection, &q_start, keep_visible)?;
@@ -86,16 +100,10 @@ fn plan(
 
     let dvc;
     let visibility = if keep_visible {
-        let frustum = Frustum::new(&model.camera, &model.roi, DVC_NEAR_M)
-            .map_err(|e| bad(format!("ROI: {e}")))?;
-        dvc = DvcCheck::new(
-            model.arm.clone(),
-            model.e_t_c,
-            frustum,
-            object_b,
-            DvcConfig::default(),
-        )
-        .map_err(|e| bad(format!("visibility check: {e}")))?;
+        dvc = model
+            .side
+            .visibility_check(&b_t_o, &model.roi, DVC_NEAR_M)
+            .map_err(|e| bad(format!("visibility check: {e}")))?;
         VisibilityRequirement::KeepInView(&dvc)
     } else {
         VisibilityRequirement::Ignore
@@ -119,9 +127,14 @@ fn plan(
     response.waypoints = path.waypoints_rad.len() as u32;
 
     let delta = uncertainty(model, request)?;
-    let closed_loop =
-        ClosedLoopGoal::new(model.arm.clone(), b_t_o, o_t_c_desired, model.e_t_c, q_goal)
-            .map_err(|e| bad(format!("closed-loop goal: {e}")))?;
+    let closed_loop = ClosedLoopGoal::new(
+        model.side.arm.clone(),
+        b_t_o,
+        o_t_c_desired,
+        model.side.e_t_c,
+        q_goal,
+    )
+    .map_err(|e| bad(format!("closed-loop goal: {e}")))?;
     let (certification, bounds) = certify_closed_loop(
         &closed_loop,
         &delta,
@@ -199,11 +212,11 @@ fn choose_goal(
     q_start: &[f64; 6],
 ) -> Result<IkSelection, Refusal> {
     let scene = Scene {
-        arm: &model.arm,
-        camera: &model.camera,
-        e_t_c: &model.e_t_c,
+        arm: &model.side.arm,
+        camera: &model.side.camera,
+        e_t_c: &model.side.e_t_c,
         b_t_o,
-        o_points_m: &model.object_points_m,
+        o_points_m: &model.side.object_points_m,
     };
     let options = SelectionOptions {
         trace_infeasible: false,
@@ -246,19 +259,11 @@ fn pick(selection: &IkSelection, q_start: &[f64; 6], keep_visible: bool) -> Resu
             .iter()
             .enumerate()
             .filter(|(_, c)| matches!(c.class, IkClass::Feasible { .. }))
-            .map(|(k, c)| (k, joint_distance(&c.q_rad, q_start)))
+            .map(|(k, c)| (k, joint_distance_rad(&c.q_rad, q_start)))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(k, _)| k)
             .ok_or((plan_status::UNREACHABLE, "no feasible IK solution".into())),
     }
-}
-
-fn joint_distance(a: &[f64; 6], b: &[f64; 6]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
 }
 
 fn refuse_query(e: &QueryError) -> Refusal {
@@ -275,8 +280,9 @@ fn uncertainty(model: &PlannerModel, request: &PlanRequest) -> Result<PoseDelta,
     let source = match request.uncertainty {
         plan_uncertainty::EKF => {
             let c_t_o = model
+                .side
                 .arm
-                .camera_pose(&request.q_start_rad, &model.e_t_c)
+                .camera_pose(&request.q_start_rad, &model.side.e_t_c)
                 .inverse()
                 * request.b_t_o.to_isometry();
             UncertaintySource::Ekf(EkfPose {

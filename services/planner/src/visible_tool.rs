@@ -8,12 +8,10 @@ use std::path::PathBuf;
 use common::cli::fatal;
 use common::config::Scenario;
 use common::geometry::{rz, txyz};
-use common::robot::ArmModel;
-use nalgebra::Point3;
-use planner::dvc::{DvcCheck, DvcConfig, Frustum};
-use planner::ik_selection::{Roi, Scene, SelectionOptions, desired_flange_pose, trace_visibility};
+use planner::ik_selection::{Roi, Scene, SelectionOptions, trace_visibility};
+use planner::model_side::ModelSide;
 use planner::virtual_ibvs::{IbvsScene, PlanOptions, features_px, plan_visible_path, simulate};
-use report::image_paths::{ImageFrame, PathPanel, write_image_paths};
+use report::image_paths::{PathPanel, write_image_paths};
 
 /// Points nearer the camera than this are not in view, m.
 const NEAR_M: f64 = 0.02;
@@ -52,41 +50,21 @@ pub fn visible(args: &VisibleArgs) {
     }
     let file = args.scenario.display().to_string();
     let s = Scenario::load_or_exit(&args.scenario);
-    let pose = |what: &str, spec: &common::config::PoseSpec| {
-        spec.to_isometry()
-            .unwrap_or_else(|e| fail(&format!("{file}: key `{what}`: {e}")))
-    };
-    let e_t_c = pose("model.e_t_c", &s.model.e_t_c);
-    let b_t_o = pose("model.object_pose", &s.model.object_pose);
-    let o_t_c = pose("teach.camera_in_object", &s.teach.camera_in_object)
-        * txyz(0.0, 0.0, -args.back_off_m)
-        * rz(args.roll_deg.to_radians());
-    let arm = ArmModel::crs_a465();
-    let points_o: Vec<Point3<f64>> = s
-        .model
-        .object_points_m
-        .iter()
-        .map(|p| Point3::from(*p))
-        .collect();
-    let points_b: Vec<Point3<f64>> = points_o.iter().map(|p| b_t_o * p).collect();
+    let m = ModelSide::from_scenario(&s).unwrap_or_else(|e| fail(&format!("{file}: {e}")));
+    let (arm, e_t_c, b_t_o) = (&m.arm, m.e_t_c, m.b_t_o);
+    let o_t_c = m.o_t_c_desired * txyz(0.0, 0.0, -args.back_off_m) * rz(args.roll_deg.to_radians());
+    let points_o = &m.object_points_m;
+    let points_b = m.points_in_base_m(&b_t_o);
     let roi = Roi::from_image(&s.model.camera, args.roi_margin_px)
         .and_then(|r| r.shrunk_about_centre(args.roi_shrink))
         .unwrap_or_else(|e| fail(&format!("--roi-margin-px / --roi-shrink: {e}")));
-    let q_start = s.robot.q_start_rad;
-    let q_goal = arm
-        .inverse_kinematics(&desired_flange_pose(&b_t_o, &o_t_c.inverse(), &e_t_c))
-        .into_iter()
-        .min_by(|a, b| distance(a, &q_start).total_cmp(&distance(b, &q_start)))
+    let q_start = m.q_start_rad;
+    let q_goal = m
+        .nearest_goal(&b_t_o, &o_t_c, &q_start)
         .unwrap_or_else(|| fail(&"the goal view is out of reach within the joint limits"));
-    let frustum = Frustum::new(&s.model.camera, &roi, NEAR_M).unwrap_or_else(|e| fail(&e));
-    let dvc = DvcCheck::new(
-        arm.clone(),
-        e_t_c,
-        frustum,
-        points_b.clone(),
-        DvcConfig::default(),
-    )
-    .unwrap_or_else(|e| fail(&e));
+    let dvc = m
+        .visibility_check(&b_t_o, &roi, NEAR_M)
+        .unwrap_or_else(|e| fail(&e));
     let straight = dvc
         .certify_segment(&q_start, &q_goal)
         .unwrap_or_else(|e| fail(&e));
@@ -125,11 +103,11 @@ pub fn visible(args: &VisibleArgs) {
         return;
     };
     let scene = Scene {
-        arm: &arm,
-        camera: &s.model.camera,
+        arm,
+        camera: &m.camera,
         e_t_c: &e_t_c,
         b_t_o: &b_t_o,
-        o_points_m: &points_o,
+        o_points_m: points_o,
     };
     let trace = |qa: &[f64; 6], qb: &[f64; 6]| {
         trace_visibility(&scene, qa, qb, &roi, &SelectionOptions::default())
@@ -141,7 +119,7 @@ pub fn visible(args: &VisibleArgs) {
         simulate(&ibvs_scene, &q_start, &desired_px, &options.ibvs).unwrap_or_else(|e| fail(&e));
     let mut ibvs_paths = vec![Vec::new(); points_o.len()];
     for q in &run.q_rad {
-        for (path, p) in ibvs_paths.iter_mut().zip(&points_o) {
+        for (path, p) in ibvs_paths.iter_mut().zip(points_o) {
             let c_t_o = arm.camera_pose(q, &e_t_c).inverse() * b_t_o;
             path.push(s.model.camera.project(&(c_t_o * p)));
         }
@@ -173,28 +151,12 @@ pub fn visible(args: &VisibleArgs) {
             paths_px: planned,
         },
     ];
-    let frame = ImageFrame {
-        width_px: f64::from(s.model.camera.width_px),
-        height_px: f64::from(s.model.camera.height_px),
-        roi_px: [roi.u_min_px, roi.u_max_px, roi.v_min_px, roi.v_max_px],
-    };
-    if let Err(e) = std::fs::create_dir_all(dir) {
-        fail(&format!("{}: {e}", dir.display()));
-    }
+    let frame = crate::image_frame(&m.camera, &roi);
     let title = format!(
         "{}: keeping the object in the ROI (thesis 5.6)",
         s.scenario.name
     );
-    match write_image_paths(dir, "visible_path", &title, frame, &panels) {
-        Ok(files) => files.iter().for_each(|f| println!("wrote {}", f.display())),
-        Err(e) => fail(&e),
-    }
-}
-
-fn distance(a: &[f64; 6], b: &[f64; 6]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
+    crate::save_plot(dir, |dir| {
+        write_image_paths(dir, "visible_path", &title, frame, &panels)
+    });
 }

@@ -6,12 +6,11 @@ use std::path::Path;
 
 use common::config::{CollisionConfig, Scenario};
 use common::msg::{PlanRequest, Pose, plan_status, plan_uncertainty, read_text};
-use common::robot::ArmModel;
 use dcc::CollisionModel;
-use nalgebra::Point3;
 
 use super::{PlannerModel, answer};
 use crate::ik_selection::Roi;
+use crate::model_side::ModelSide;
 use crate::prm::{JointMetric, PrmOptions, Roadmap, SweepBound};
 
 fn load(name: &str) -> Scenario {
@@ -41,21 +40,9 @@ fn planner_with(collision: CollisionModel, vertex_samples: usize) -> PlannerMode
         region: None,
     };
     let roadmap = Roadmap::build(&collision, &options, 11).expect("roadmap");
-    PlannerModel {
-        arm: ArmModel::crs_a465(),
-        camera: s.model.camera,
-        e_t_c: s.model.e_t_c.to_isometry().expect("eTc"),
-        object_points_m: s
-            .model
-            .object_points_m
-            .iter()
-            .map(|p| Point3::from(*p))
-            .collect(),
-        collision,
-        roadmap,
-        roi: Roi::from_image(&s.model.camera, s.model.mpc.fov_margin_px).expect("ROI"),
-        max_box_growth: 1.0,
-    }
+    let side = ModelSide::from_scenario(&s).expect("model side");
+    let roi = Roi::from_image(&s.model.camera, s.model.mpc.fov_margin_px).expect("ROI");
+    PlannerModel::new(side, collision, roadmap, roi, 1.0)
 }
 
 fn conrod_model() -> CollisionModel {
@@ -103,7 +90,7 @@ fn the_conrod_task_is_planned_with_a_certified_path_and_goal_box() {
     }
     // The goal reaches the taught view.
     let s = scenario();
-    let b_t_c = p.arm.camera_pose(&r.q_goal_rad, &p.e_t_c);
+    let b_t_c = p.side.arm.camera_pose(&r.q_goal_rad, &p.side.e_t_c);
     let want = s.model.object_pose.to_isometry().expect("bTo")
         * s.teach.camera_in_object.to_isometry().expect("oTc");
     assert!((b_t_c.translation.vector - want.translation.vector).norm() < 1e-6);
