@@ -108,6 +108,11 @@ where
         })
     }
 
+    /// The service's full name, `{ns}/...`.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
     fn error(&self, e: &dyn core::fmt::Debug) -> BusError {
         BusError::service(&self.service, format!("{e:?}"))
     }
@@ -125,6 +130,12 @@ where
     R::Request: Copy,
     R::Response: Copy,
 {
+    /// How many servers received the request: 0 means nobody serves the
+    /// service (no answer will come, whatever the timeout).
+    pub fn servers(&self) -> usize {
+        self.pending.number_of_server_connections()
+    }
+
     /// Waits up to `timeout` (from now) for the first response.
     pub fn wait(self, timeout: Duration) -> Result<R::Response, BusError> {
         let client = self.client;

@@ -24,6 +24,10 @@ pub mod control_state {
     pub const STOPPED_COLLISION: u32 = 5;
     /// Any other reason the controller stopped the arm (see `reason`).
     pub const STOPPED_FAULT: u32 = 6;
+    /// At rest, waiting for the planner's answer (thesis ch. 5, 6.7.5).
+    pub const PLANNING: u32 = 7;
+    /// Executing a planned joint path, segment by segment; servoing follows.
+    pub const FOLLOWING_PATH: u32 = 8;
 
     /// Short name of a state, for logs and the run summary.
     pub fn name(state: u32) -> &'static str {
@@ -35,13 +39,15 @@ pub mod control_state {
             STOPPED_INFEASIBLE => "stopped: QP infeasible",
             STOPPED_COLLISION => "stopped: collision check",
             STOPPED_FAULT => "stopped: fault",
+            PLANNING => "planning",
+            FOLLOWING_PATH => "following path",
             _ => "unknown",
         }
     }
 
     /// True for the states a controller ends in.
     pub fn is_final(state: u32) -> bool {
-        state >= CONVERGED
+        (CONVERGED..=STOPPED_FAULT).contains(&state)
     }
 }
 

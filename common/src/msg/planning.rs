@@ -139,3 +139,61 @@ impl Default for PlanResponse {
         }
     }
 }
+
+/// `{ns}/planning/path`: a plan the controller starts to follow, published
+/// once per plan so that the record (and the report) holds what was executed.
+/// Segment i runs from `path_rad[i]` to `path_rad[i + 1]` as one rest-to-rest
+/// joint segment of `segment_duration_s[i]`; `header.stamp_ns` is when the
+/// first one was commanded.
+#[derive(Debug, Clone, Copy, ZeroCopySend, PlacementDefault, Serialize, Deserialize)]
+#[type_name("cavs::PlannedPath")]
+#[repr(C)]
+pub struct PlannedPath {
+    pub header: Header,
+    /// 1 for the run's first plan, then 2, ...
+    pub plan: u32,
+    /// [`plan_status`] of the answer followed (`PLANNED`, or
+    /// `POSE_TOO_UNCERTAIN`: a path without a certified goal box).
+    pub status: u32,
+    /// Used entries of `path_rad`.
+    pub waypoints: u32,
+    /// 1 when `box_*` is the certified goal box the servoing continues in.
+    pub box_certified: u32,
+    pub q_goal_rad: Joints,
+    #[serde(with = "BigArray")]
+    pub path_rad: [Joints; MAX_PATH_WAYPOINTS],
+    /// Duration of each segment, s (`waypoints - 1` used).
+    #[serde(with = "BigArray")]
+    pub segment_duration_s: [f64; MAX_PATH_WAYPOINTS],
+    pub bounds_min_rad: Joints,
+    pub bounds_max_rad: Joints,
+    pub box_min_rad: Joints,
+    pub box_max_rad: Joints,
+}
+
+impl Default for PlannedPath {
+    fn default() -> Self {
+        PlannedPath {
+            header: Header::default(),
+            plan: 0,
+            status: plan_status::BAD_REQUEST,
+            waypoints: 0,
+            box_certified: 0,
+            q_goal_rad: [f64::NAN; 6],
+            path_rad: [[f64::NAN; 6]; MAX_PATH_WAYPOINTS],
+            segment_duration_s: [f64::NAN; MAX_PATH_WAYPOINTS],
+            bounds_min_rad: [f64::NAN; 6],
+            bounds_max_rad: [f64::NAN; 6],
+            box_min_rad: [f64::NAN; 6],
+            box_max_rad: [f64::NAN; 6],
+        }
+    }
+}
+
+impl PlannedPath {
+    /// The used waypoints.
+    pub fn waypoints_rad(&self) -> &[Joints] {
+        let n = (self.waypoints as usize).min(MAX_PATH_WAYPOINTS);
+        &self.path_rad[..n]
+    }
+}

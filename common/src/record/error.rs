@@ -19,7 +19,11 @@ pub enum RecordError {
         found: Vec<u8>,
         expected: Vec<u8>,
     },
-    #[error("{}: unsupported record format version {found}, expected {expected}", path.display())]
+    #[error(
+        "{}: unsupported record format version {found}, expected {} to {expected}",
+        path.display(),
+        super::OLDEST_READABLE_VERSION
+    )]
     UnsupportedVersion {
         path: PathBuf,
         found: u32,

@@ -8,14 +8,16 @@ use serde::{Deserialize, Serialize};
 
 use crate::bus::Message;
 use crate::msg::{
-    ControlStatus, Features, Header, ImageFrame, JointCommand, JointState, Joints, PoseEstimate,
-    SimTruth, Status,
+    ControlStatus, Features, Header, ImageFrame, JointCommand, JointState, Joints, PlannedPath,
+    PoseEstimate, SimTruth, Status,
 };
 
 /// First bytes of every record file.
 pub const MAGIC: [u8; 8] = *b"CAVSREC\0";
 /// The format version this code writes and reads.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
+/// The oldest version a reader still accepts (3 only added a payload variant).
+pub const OLDEST_READABLE_VERSION: u32 = 2;
 /// Largest frame (and header) a reader accepts: far above the largest payload
 /// (a few KiB), so that a corrupt length is reported instead of allocated.
 pub const MAX_FRAME_BYTES: u32 = 1 << 20;
@@ -39,6 +41,7 @@ pub mod topic {
     pub const POSE: &str = <PoseEstimate as Message>::TOPIC;
     pub const CONTROL_STATUS: &str = <ControlStatus as Message>::TOPIC;
     pub const SIM_TRUTH: &str = <SimTruth as Message>::TOPIC;
+    pub const PLANNED_PATH: &str = <PlannedPath as Message>::TOPIC;
 
     /// `status/<process>`.
     pub fn status(process: &str) -> String {
@@ -119,6 +122,7 @@ pub enum Payload {
     },
     ControlStatus(Box<ControlStatus>),
     SimTruth(SimTruth),
+    PlannedPath(Box<PlannedPath>),
 }
 
 impl Payload {
@@ -132,6 +136,7 @@ impl Payload {
             Payload::Status { status, .. } => &status.header,
             Payload::ControlStatus(m) => &m.header,
             Payload::SimTruth(m) => &m.header,
+            Payload::PlannedPath(m) => &m.header,
         }
     }
 
@@ -146,6 +151,7 @@ impl Payload {
             Payload::Status { process, .. } => return Cow::Owned(topic::status(process)),
             Payload::ControlStatus(_) => topic::CONTROL_STATUS,
             Payload::SimTruth(_) => topic::SIM_TRUTH,
+            Payload::PlannedPath(_) => topic::PLANNED_PATH,
         })
     }
 }

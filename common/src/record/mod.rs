@@ -2,10 +2,11 @@
 //! received, with its topic and receive stamp, so that a run can be judged
 //! (converged? collision? limits? latency?) after the processes are gone.
 //!
-//! # File format, version 2
+//! # File format, version 3
 //!
 //! Version 2 added `Header::input_ns` to every message; version 1 records
-//! are refused with the version named.
+//! are refused with the version named. Version 3 appended the
+//! `PlannedPath` payload; version 2 records read unchanged.
 //!
 //! All integers are little endian. The file is
 //!
@@ -50,8 +51,8 @@ mod writer;
 
 pub use error::RecordError;
 pub use format::{
-    FORMAT_VERSION, Frame, ImageMeta, MAGIC, MAX_FRAME_BYTES, Payload, RecordHeader,
-    bincode_config, topic,
+    FORMAT_VERSION, Frame, ImageMeta, MAGIC, MAX_FRAME_BYTES, OLDEST_READABLE_VERSION, Payload,
+    RecordHeader, bincode_config, topic,
 };
 pub use gaps::{SeqEvent, SeqTracker, TopicSeqStats, seq_table};
 pub use reader::{Record, RecordReader};

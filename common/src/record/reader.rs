@@ -8,10 +8,11 @@ use std::path::{Path, PathBuf};
 
 use super::RecordError;
 use super::format::{
-    FORMAT_VERSION, Frame, ImageMeta, MAGIC, MAX_FRAME_BYTES, Payload, RecordHeader, bincode_config,
+    FORMAT_VERSION, Frame, ImageMeta, MAGIC, MAX_FRAME_BYTES, OLDEST_READABLE_VERSION, Payload,
+    RecordHeader, bincode_config,
 };
 use crate::msg::{
-    ControlStatus, Features, JointCommand, JointState, PoseEstimate, SimTruth, Status,
+    ControlStatus, Features, JointCommand, JointState, PlannedPath, PoseEstimate, SimTruth, Status,
 };
 
 /// Reads frames one at a time, so that a long record need not fit in memory.
@@ -57,7 +58,8 @@ impl<R: Read> RecordReader<R> {
             return Err(bad_header(format!("the file ends after {got} bytes")));
         }
         let version = u32::from_le_bytes([preamble[8], preamble[9], preamble[10], preamble[11]]);
-        if version != FORMAT_VERSION {
+        // Version 3 only appended a payload variant: version 2 reads as is.
+        if !(OLDEST_READABLE_VERSION..=FORMAT_VERSION).contains(&version) {
             return Err(RecordError::UnsupportedVersion {
                 path: path.to_path_buf(),
                 found: version,
@@ -244,6 +246,10 @@ impl Record {
     typed!(
         /// `(recv_ns, message)` of every `sim/truth`.
         sim_truth, SimTruth, SimTruth
+    );
+    typed!(
+        /// `(recv_ns, message)` of every `planning/path`.
+        planned_paths, PlannedPath, PlannedPath
     );
 
     /// `(recv_ns, process, heartbeat)` of every `status/<process>`.

@@ -233,7 +233,12 @@ fn another_format_version_is_rejected_naming_both_versions() {
         ),
         "{e}"
     );
-    assert!(e.to_string().contains("version 7, expected 2"), "{e}");
+    assert!(e.to_string().contains("version 7, expected 2 to 3"), "{e}");
+    // Version 2 (before the planned-path payload) still reads.
+    bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
+    std::fs::write(&path, &bytes).expect("write");
+    let old = Record::open(&path).expect("a version 2 record reads");
+    assert_eq!(old.frames.len(), frames().len());
 }
 
 #[test]
@@ -288,7 +293,10 @@ fn the_header_layout_matches_the_documented_format() {
     let bytes = std::fs::read(&path).expect("read");
     assert!(offsets.is_empty());
     assert_eq!(&bytes[..8], b"CAVSREC\0");
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().expect("4")), 2);
+    assert_eq!(
+        u32::from_le_bytes(bytes[8..12].try_into().expect("4")),
+        FORMAT_VERSION
+    );
     let len = u32::from_le_bytes(bytes[12..16].try_into().expect("4")) as usize;
     assert_eq!(bytes.len(), 16 + len);
     // The namespace is the first field: a u64 length, then UTF-8.

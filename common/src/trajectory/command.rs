@@ -164,7 +164,7 @@ fn stop_at(q_target_rad: [f64; JOINTS], duration_s: f64, fits: bool) -> SegmentC
 }
 
 /// The joint server's own check (docs/DESIGN.md §7 (joint server)) with the usable shares.
-fn fits(
+pub(super) fn fits(
     current: &JointRef,
     q1: &[f64; JOINTS],
     v1: &[f64; JOINTS],

@@ -13,12 +13,14 @@
 
 mod command;
 pub mod poly;
+mod rest_to_rest;
 pub mod stopping;
 
 pub use command::{
     CommandLimits, SegmentCommand, VELOCITY_HEADROOM, blend_target_rad, stop_command,
     velocity_command,
 };
+pub use rest_to_rest::rest_to_rest_command;
 
 use crate::msg::JOINTS;
 use poly::Poly;

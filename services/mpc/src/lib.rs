@@ -14,6 +14,7 @@ mod elastic;
 mod error;
 mod finish;
 mod horizon;
+pub mod path_plan;
 mod prediction;
 mod qp;
 mod stall;

@@ -10,6 +10,7 @@
 //! forbids motion; exits 0 once converged.
 
 mod checked;
+mod follow;
 mod report;
 mod run;
 
@@ -20,6 +21,8 @@ use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::Scenario;
 use common::reference::ReferenceFeatures;
 use common::robot::{ArmModel, JointLimits};
+use follow::{PlanMode, PlanSettings};
+use mpc::path_plan::{PlanAsk, desired_view};
 use mpc::{MpcController, PredictionModel};
 
 /// MPC visual servo controller on the cavs topics.
@@ -49,6 +52,24 @@ struct Args {
     /// for this long (a blocked route, a local minimum), s.
     #[arg(long, default_value_t = 10.0)]
     stall_timeout_s: f64,
+    /// When to ask the planner (`{ns}/planning/plan`) for a certified path
+    /// to the taught view (thesis 6.7.5).
+    #[arg(long, value_enum, default_value_t = PlanMode::WhenBlocked)]
+    plan: PlanMode,
+    /// With a planner: a route bounded by the collision boxes without
+    /// progress for this long is blocked, and a plan is asked for, s.
+    #[arg(long, default_value_t = 3.0)]
+    blocked_timeout_s: f64,
+    /// How long to wait for the planner's answer (it builds its roadmap first), s.
+    #[arg(long, default_value_t = 30.0)]
+    plan_timeout_s: f64,
+    /// Plans one run may follow.
+    #[arg(long, default_value_t = 3)]
+    max_plans: u32,
+    /// Sigmas of the EKF pose covariance the plan's goal box must hold
+    /// (plus the planner's calibration tolerances).
+    #[arg(long, default_value_t = 3.0)]
+    plan_k_sigma: f64,
 }
 
 fn main() {
@@ -73,6 +94,15 @@ fn main() {
             "--stall-timeout-s: {} is not a positive number of seconds",
             args.stall_timeout_s
         ));
+    }
+    for (flag, v) in [
+        ("--blocked-timeout-s", args.blocked_timeout_s),
+        ("--plan-timeout-s", args.plan_timeout_s),
+        ("--plan-k-sigma", args.plan_k_sigma),
+    ] {
+        if !(v > 0.0 && v.is_finite()) {
+            fail(&format!("{flag}: {v} is not a positive number"));
+        }
     }
     let m = &scenario.model;
     let arm = ArmModel::new(
@@ -112,6 +142,30 @@ fn main() {
     let controller = MpcController::new(&config, model, scenario.robot.scaled_qd_max_rad_s())
         .unwrap_or_else(|e| fail(&e));
     let rough_b_t_o = m.object_pose.to_isometry().unwrap_or_else(|e| fail(&e));
+    // The taught view the planner plans to, as the reference image shows it.
+    let o_t_c_desired = if args.plan == PlanMode::Never {
+        nalgebra::Isometry3::identity()
+    } else {
+        desired_view(controller.model(), &desired_px, &[]).unwrap_or_else(|e| {
+            fail(&format!(
+                "{}: {e} (needed by --plan {:?})",
+                args.reference.display(),
+                args.plan
+            ))
+        })
+    };
+    let planning = PlanSettings {
+        mode: args.plan,
+        ask: PlanAsk {
+            o_t_c_desired,
+            keep_visible: true,
+            k_sigma: args.plan_k_sigma,
+        },
+        timeout: std::time::Duration::from_secs_f64(args.plan_timeout_s),
+        max_plans: args.max_plans,
+        min_segment_s: scenario.joint_server.min_segment_s,
+        max_segment_s: scenario.joint_server.max_segment_s,
+    };
     let settings = run::Settings {
         ns: args.common.ns.clone(),
         config,
@@ -122,6 +176,8 @@ fn main() {
         budget_fraction: args.budget_fraction,
         stall_window_s: args.stall_timeout_s,
         limits: common::trajectory::CommandLimits::of_robot(&scenario.robot),
+        planning,
+        blocked_window_s: args.blocked_timeout_s,
     };
     let code = run::run(controller, &settings).unwrap_or_else(|e| fail(&e));
     std::process::exit(code);

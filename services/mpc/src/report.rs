@@ -67,24 +67,7 @@ pub fn stop(
             why.reason
         );
     }
-    let command = joint.and_then(|js| {
-        let current = JointRef {
-            q: js.q_ref_rad,
-            qd: js.qd_ref_rad_s,
-            qdd: js.qdd_ref_rad_s2,
-        };
-        stop_command(&current, dt_s, limits)
-    });
-    if let Some(cmd) = &command {
-        let sent = ports.command.publish_with(0, |c| {
-            c.q_target_rad = cmd.q_target_rad;
-            c.qd_target_rad_s = [0.0; 6];
-            c.duration_s = cmd.duration_s;
-        });
-        if let Err(e) = sent {
-            tracing::error!("stop command not sent (the joint server's watchdog will brake): {e}");
-        }
-    }
+    let command = joint.and_then(|js| halt(ports, limits, js, dt_s));
     let q_target = command.map(|c| c.q_target_rad);
     let _ = ports.control.publish_with(0, |c| {
         *c = ControlStatus {
@@ -98,4 +81,30 @@ pub fn stop(
         write_text(&mut c.reason, &why.reason);
     });
     i32::from(why.state != control_state::CONVERGED)
+}
+
+/// Commands the arm from its reference's current state to rest (the
+/// minimum-jerk stopping point, lengthened to fit the limits); the command
+/// sent, if one could be formed.
+pub fn halt(
+    ports: &Ports,
+    limits: &CommandLimits,
+    js: &JointState,
+    dt_s: f64,
+) -> Option<common::trajectory::SegmentCommand> {
+    let current = JointRef {
+        q: js.q_ref_rad,
+        qd: js.qd_ref_rad_s,
+        qdd: js.qdd_ref_rad_s2,
+    };
+    let cmd = stop_command(&current, dt_s, limits)?;
+    let sent = ports.command.publish_with(0, |c| {
+        c.q_target_rad = cmd.q_target_rad;
+        c.qd_target_rad_s = [0.0; 6];
+        c.duration_s = cmd.duration_s;
+    });
+    if let Err(e) = sent {
+        tracing::error!("stop command not sent (the joint server's watchdog will brake): {e}");
+    }
+    Some(cmd)
 }

@@ -5,25 +5,28 @@
 use std::time::Duration;
 
 use crate::checked::{Stop, ask_first_step_box, plan};
-use crate::report::{fill_status, stop};
+use crate::follow::{PlanMode, PlanSettings, Planning};
+use crate::report::{fill_status, halt, stop};
 use common::bus::{
-    Bus, BusError, Client, CollisionCheck, Publisher, SHUTDOWN_POLL, install_shutdown_handler,
-    shutdown_requested,
+    Bus, BusError, Client, CollisionCheck, PlanCheck, Publisher, SHUTDOWN_POLL,
+    install_shutdown_handler, shutdown_requested,
 };
 use common::config::MpcConfig;
 use common::msg::{
-    ControlStatus, Features, JointCommand, JointState, PoseEstimate, control_state, process_state,
-    rejection,
+    ControlStatus, Features, JointCommand, JointState, PlannedPath, PoseEstimate, control_state,
+    process_state, rejection,
 };
 use common::timing::now_ns;
 use common::trajectory::{CommandLimits, JointRef, velocity_command};
-use mpc::{FinishDetector, MpcController, StallDetector, StepInputs};
+use mpc::{FinishDetector, JointBox, MpcController, StallDetector, StepInputs};
 use nalgebra::Isometry3;
 
 /// Frame period assumed for the SQP time budget (the camera's 30 Hz).
 const FRAME_PERIOD_NS: u64 = 33_333_333;
 /// No features yet after this long: the pipeline is broken.
 const FIRST_FEATURES_TIMEOUT_NS: u64 = 30_000_000_000;
+/// After a followed path, the tracker has this long to find the features again.
+const REACQUIRE_TIMEOUT_NS: u64 = 5_000_000_000;
 /// A joint state older than this means the joint server is gone.
 const JOINT_STATE_STALE_NS: u64 = 100_000_000;
 
@@ -40,6 +43,10 @@ pub struct Settings {
     pub stall_window_s: f64,
     /// What the joint server accepts (it checks the whole segment).
     pub limits: CommandLimits,
+    /// Plan-then-servo, and how long a blocked route is watched before a
+    /// plan is asked for, s.
+    pub planning: PlanSettings,
+    pub blocked_window_s: f64,
 }
 
 pub struct Ports {
@@ -71,6 +78,33 @@ impl Drop for CollisionTally {
     }
 }
 
+/// The goal box binding without progress for this long is released, s.
+const GOAL_BOX_STALL_S: f64 = 2.0;
+
+/// The stall detector that stops the arm and the one that asks for a plan.
+fn stall_detectors(s: &Settings) -> (StallDetector, StallDetector) {
+    // A converging run's slow tail (a few times the threshold) is no stall.
+    let floor = 4.0 * s.config.convergence_rms_px;
+    (
+        StallDetector::new(s.stall_window_s, floor),
+        StallDetector::new(s.blocked_window_s, floor),
+    )
+}
+
+/// A pose estimate from a bare pose, with no covariance (the rough pose
+/// when the observer never reported: only the calibration part bounds it).
+fn pose_of(b_t_o: &Isometry3<f64>) -> PoseEstimate {
+    PoseEstimate {
+        header: Default::default(),
+        c_t_o: Default::default(),
+        object_twist_base: [0.0; 6],
+        covariance: [0.0; 144],
+        b_t_o: common::msg::Pose::from_isometry(b_t_o),
+        features_used: 0,
+        valid: 0,
+    }
+}
+
 /// Runs until converged (exit code 0), stopped (1) or shut down (0).
 pub fn run(mut controller: MpcController, s: &Settings) -> Result<i32, String> {
     install_shutdown_handler().map_err(|e| format!("signal handler: {e}"))?;
@@ -91,6 +125,11 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
         command: bus.publisher::<JointCommand>()?,
         control: bus.publisher::<ControlStatus>()?,
     };
+    let mut planning = Planning::new(
+        s.planning.clone(),
+        bus.client::<PlanCheck>()?,
+        bus.publisher::<PlannedPath>()?,
+    );
     let mut status = bus.status_reporter(0)?;
     status.set_state(process_state::RUNNING);
     let _ = status.publish_now();
@@ -103,12 +142,19 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
     let n = controller.model().len();
     let dt_s = s.config.dt_s;
     let mut finish = FinishDetector::new(s.config.convergence_rms_px, s.config.convergence_hold_s);
-    // A converging run's slow tail (a few times the threshold) is no stall.
-    let mut stall = StallDetector::new(s.stall_window_s, 4.0 * s.config.convergence_rms_px);
+    let (mut stall, mut blocked_stall) = stall_detectors(s);
     let mut last_bounded_ns: Option<u64> = None;
+    let mut plan_at_start = s.planning.mode == PlanMode::FromStart;
+    let mut estimate: Option<PoseEstimate> = None;
+    // The certified goal box after a followed plan (eq. 6.61).
+    let mut goal_box: Option<JointBox> = None;
+    let mut box_stall = StallDetector::new(GOAL_BOX_STALL_S, 4.0 * s.config.convergence_rms_px);
     let mut joint: Option<JointState> = None;
     let mut b_t_o = s.rough_b_t_o;
-    let started_ns = now_ns();
+    // Features are awaited from here, for `features_grace_ns`: the start,
+    // or the end of a followed path (the tracker re-acquires).
+    let mut awaited_from_ns = now_ns();
+    let mut features_grace_ns = FIRST_FEATURES_TIMEOUT_NS;
     let mut last_features_ns: Option<u64> = None;
     let mut last_step_ns: Option<u64> = None;
     let mut rejected_seen = 0_u64;
@@ -129,11 +175,13 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             rejected_seen = js.commands_rejected.max(1);
             joint = Some(js);
         }
-        if s.config.refresh_pose_from_observer
-            && let Some(p) = ports.pose.latest()?
+        if let Some(p) = ports.pose.latest()?
             && p.valid != 0
         {
-            b_t_o = p.b_t_o.to_isometry();
+            if s.config.refresh_pose_from_observer {
+                b_t_o = p.b_t_o.to_isometry();
+            }
+            estimate = Some(p);
         }
         let mut latest: Option<Features> = None;
         ports.features.drain(|f| latest = Some(*f))?;
@@ -143,10 +191,10 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             .as_ref()
             .filter(|(_, px)| px.iter().any(Option::is_some));
         let Some((features, measured_px)) = seen else {
-            let since = last_features_ns.unwrap_or(started_ns);
+            let since = last_features_ns.unwrap_or(awaited_from_ns);
             let limit_ns = match last_features_ns {
                 Some(_) => (s.config.vision_timeout_s * 1e9) as u64,
-                None => FIRST_FEATURES_TIMEOUT_NS,
+                None => features_grace_ns,
             };
             if now.saturating_sub(since) > limit_ns {
                 let why = format!(
@@ -172,6 +220,31 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             tracing::warn!("no fresh joint state: waiting for the joint server");
             continue;
         };
+        if plan_at_start {
+            let Some(est) = estimate.as_ref() else {
+                continue;
+            };
+            plan_at_start = false;
+            match planning.plan_and_follow(&ports, &mut status, &s.limits, &mut step_k, est) {
+                Ok(followed) => {
+                    goal_box = followed.goal_box;
+                    joint = Some(followed.joint);
+                    finish = FinishDetector::new(
+                        s.config.convergence_rms_px,
+                        s.config.convergence_hold_s,
+                    );
+                    (stall, blocked_stall) = stall_detectors(s);
+                    (last_features_ns, awaited_from_ns) = (None, now_ns());
+                    features_grace_ns = REACQUIRE_TIMEOUT_NS;
+                    last_step_ns = None;
+                    continue;
+                }
+                Err(why) => {
+                    let now_js = ports.joint_state.latest()?;
+                    return Ok(stop(&ports, &s.limits, now_js.as_ref(), dt_s, step_k, why));
+                }
+            }
+        }
         step_k += 1;
         let origin_ns = features.header.origin_ns;
         let elapsed_s = last_step_ns.map_or(0.0, |t| (now - t) as f64 * 1e-9);
@@ -183,7 +256,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             measured_px,
             desired_px: &s.desired_px,
             b_t_o: &b_t_o,
-            extra_bounds: None,
+            extra_bounds: goal_box.as_ref(),
             deadline_passed: Some(&deadline),
         };
         // Asked before solving, answered while the step is solved.
@@ -256,6 +329,53 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
         status.record_cycle(now.saturating_sub(features.header.origin_ns), solve_ns);
         if planned.joint_box.is_some() {
             last_bounded_ns = Some(now);
+        }
+        // A closed-loop goal outside the certified box (the pose was off by
+        // more than the planner's bound): servo on under the per-step check.
+        if goal_box.is_some() && out.active.extra_bounds && box_stall.update(out.rms_px, elapsed_s)
+        {
+            tracing::warn!(
+                "the goal box holds the servoing back (RMS {:.2} px): continuing under the per-step collision check",
+                out.rms_px
+            );
+            goal_box = None;
+        }
+        let blocked_now =
+            |since: Option<u64>| since.is_some_and(|t| now - t < (s.blocked_window_s * 1e9) as u64);
+        if !converged
+            && planning.can_plan()
+            && blocked_stall.update(out.rms_px, elapsed_s)
+            && blocked_now(last_bounded_ns)
+        {
+            tracing::warn!(
+                "route blocked for {:.1} s at RMS {:.2} px: asking the planner",
+                blocked_stall.since_progress_s(),
+                out.rms_px
+            );
+            halt(&ports, &s.limits, &js, dt_s);
+            let est = estimate.unwrap_or_else(|| pose_of(&b_t_o));
+            match planning.plan_and_follow(&ports, &mut status, &s.limits, &mut step_k, &est) {
+                Ok(followed) => {
+                    goal_box = followed.goal_box;
+                    joint = Some(followed.joint);
+                    finish = FinishDetector::new(
+                        s.config.convergence_rms_px,
+                        s.config.convergence_hold_s,
+                    );
+                    (stall, blocked_stall) = stall_detectors(s);
+                    last_bounded_ns = None;
+                    (last_features_ns, awaited_from_ns) = (None, now_ns());
+                    features_grace_ns = REACQUIRE_TIMEOUT_NS;
+                    last_step_ns = None;
+                    continue;
+                }
+                Err(why) => {
+                    let why = Stop::new(why.state, format!("route blocked; {}", why.reason));
+                    let now_js = ports.joint_state.latest()?;
+                    let why = why.at_rms(out.rms_px);
+                    return Ok(stop(&ports, &s.limits, now_js.as_ref(), dt_s, step_k, why));
+                }
+            }
         }
         if !converged && stall.update(out.rms_px, elapsed_s) {
             let blocked =

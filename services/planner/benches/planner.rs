@@ -330,7 +330,14 @@ fn conrod_request(s: &Scenario, keep_visible: bool) -> PlanRequest {
 fn planner_model(s: &Scenario, collision: CollisionModel, roadmap: Roadmap) -> PlannerModel {
     let side = ModelSide::from_scenario(s).expect("model side");
     let roi = Roi::from_image(&s.model.camera, s.model.mpc.fov_margin_px).expect("ROI");
-    PlannerModel::new(side, collision, roadmap, roi, 1.0)
+    PlannerModel::new(
+        side,
+        collision,
+        roadmap,
+        roi,
+        1.0,
+        planner::bounds::CalibrationTolerances::HAND_MEASURED,
+    )
 }
 
 fn main() {

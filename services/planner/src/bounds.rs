@@ -124,6 +124,18 @@ pub struct PoseDeviation {
     pub zyx_rad: [f64; 3],
 }
 
+impl std::fmt::Display for PoseDeviation {
+    /// `(x, y, z) mm, (z, y, x) deg`: the size a reader compares with a spread.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [x, y, z] = self.xyz_m.map(|v| v * 1e3);
+        let [a, b, c] = self.zyx_rad.map(f64::to_degrees);
+        write!(
+            f,
+            "({x:.1}, {y:.1}, {z:.1}) mm, zyx ({a:.2}, {b:.2}, {c:.2}) deg"
+        )
+    }
+}
+
 impl PoseDeviation {
     pub const ZERO: PoseDeviation = PoseDeviation {
         xyz_m: [0.0; 3],

@@ -10,4 +10,5 @@ pub mod ik_selection;
 pub mod model_side;
 pub mod prm;
 pub mod service;
+pub mod view_samples;
 pub mod virtual_ibvs;

@@ -18,6 +18,7 @@
 mod metric;
 mod options;
 mod query;
+mod shortcut;
 pub(crate) mod sweep;
 #[cfg(test)]
 mod tests;
@@ -165,5 +166,14 @@ impl Roadmap {
     /// planner.
     pub fn segment_certified(&self, qa: &Joints, qb: &Joints) -> bool {
         self.certifier.certify(qa, qb).certified
+    }
+
+    /// [`Self::segment_certified`] with the deepest bisection, as the links
+    /// of query ends and shortcuts are certified (ends near obstacles).
+    pub fn segment_certified_deep(&self, qa: &Joints, qb: &Joints) -> bool {
+        let (a, b) = (self.certifier.sample(qa), self.certifier.sample(qb));
+        self.certifier
+            .certify_samples_to_depth(&a, &b, MAX_EDGE_BISECTION_DEPTH)
+            .certified
     }
 }

@@ -6,6 +6,7 @@ use common::config::Scenario;
 use common::msg::{plan_status, process_state, read_text};
 use common::timing::now_ns;
 use dcc::CollisionModel;
+use planner::bounds::CalibrationTolerances;
 use planner::ik_selection::Roi;
 use planner::model_side::ModelSide;
 use planner::prm::{JointMetric, PrmOptions, Roadmap, SweepBound};
@@ -31,6 +32,47 @@ pub struct ServeArgs {
     /// The goal box may grow to this factor of the closed-loop bounds (eq. 6.60, >= 1).
     #[arg(long, default_value_t = 1.5)]
     pub max_box_growth: f64,
+    /// Calibration tolerance of EKF-with-calibration requests: |f_true / f_model - 1|.
+    #[arg(long, default_value_t = CalibrationTolerances::HAND_MEASURED.focal_rel)]
+    pub focal_tolerance: f64,
+    /// ... of the principal point, px.
+    #[arg(long, default_value_t = CalibrationTolerances::HAND_MEASURED.principal_point_px)]
+    pub principal_point_tolerance_px: f64,
+    /// ... of eTc's translation, m.
+    #[arg(long, default_value_t = CalibrationTolerances::HAND_MEASURED.e_t_c_translation_m)]
+    pub e_t_c_tolerance_m: f64,
+    /// ... of eTc's rotation, deg.
+    #[arg(long, default_value_t = CalibrationTolerances::HAND_MEASURED.e_t_c_rotation_rad.to_degrees())]
+    pub e_t_c_tolerance_deg: f64,
+    /// ... of every object model point, m.
+    #[arg(long, default_value_t = CalibrationTolerances::HAND_MEASURED.object_point_m)]
+    pub object_point_tolerance_m: f64,
+}
+
+impl ServeArgs {
+    fn tolerances(&self) -> Result<CalibrationTolerances, String> {
+        for (flag, v) in [
+            ("--focal-tolerance", self.focal_tolerance),
+            (
+                "--principal-point-tolerance-px",
+                self.principal_point_tolerance_px,
+            ),
+            ("--e-t-c-tolerance-m", self.e_t_c_tolerance_m),
+            ("--e-t-c-tolerance-deg", self.e_t_c_tolerance_deg),
+            ("--object-point-tolerance-m", self.object_point_tolerance_m),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{flag} {v}: expected a finite number >= 0"));
+            }
+        }
+        Ok(CalibrationTolerances {
+            focal_rel: self.focal_tolerance,
+            principal_point_px: self.principal_point_tolerance_px,
+            e_t_c_translation_m: self.e_t_c_tolerance_m,
+            e_t_c_rotation_rad: self.e_t_c_tolerance_deg.to_radians(),
+            object_point_m: self.object_point_tolerance_m,
+        })
+    }
 }
 
 pub fn serve(args: &ServeArgs) {
@@ -43,6 +85,7 @@ pub fn serve(args: &ServeArgs) {
             args.max_box_growth
         ));
     }
+    let tolerances = args.tolerances().unwrap_or_else(|e| fail(&e));
     let collision = CollisionModel::new(&s.model.collision)
         .unwrap_or_else(|e| fail(&format!("{file}: key `model.collision`: {e}")));
     let options = PrmOptions {
@@ -68,7 +111,14 @@ pub fn serve(args: &ServeArgs) {
     let side = ModelSide::from_scenario(&s).unwrap_or_else(|e| fail(&format!("{file}: {e}")));
     let roi = Roi::from_image(&s.model.camera, args.roi_margin_px)
         .unwrap_or_else(|e| fail(&format!("--roi-margin-px: {e}")));
-    let model = PlannerModel::new(side, collision, roadmap, roi, args.max_box_growth);
+    let model = PlannerModel::new(
+        side,
+        collision,
+        roadmap,
+        roi,
+        args.max_box_growth,
+        tolerances,
+    );
     if let Err(e) = install_shutdown_handler() {
         fail(&e);
     }

@@ -6,21 +6,25 @@
 //! and the collision-free goal box the servoing continues in (6.7.2-6.7.5,
 //! eqs. 6.51-6.61). Pure: the roadmap is built once by the caller.
 
+use common::msg::Joints;
 use common::msg::{
     MAX_PATH_WAYPOINTS, PlanRequest, PlanResponse, plan_status, plan_uncertainty, write_text,
 };
 use dcc::CollisionModel;
-use nalgebra::{Isometry3, Matrix6};
+use dcc::DynamicCollisionCheck;
+use nalgebra::{Isometry3, Matrix6, Point3, Vector3};
 
 use crate::bounds::{
-    Certification, ClosedLoopGoal, EkfPose, NonlinearOptions, PoseDelta, UncertaintySource,
-    certify_closed_loop,
+    CalibrationModel, CalibrationTolerances, Certification, ClosedLoopGoal, EkfPose,
+    NonlinearOptions, PoseDelta, UncertaintySource, certify_closed_loop,
 };
+use crate::dvc::DvcCheck;
 use crate::ik_selection::{
     IkClass, IkSelection, NoSolution, Roi, Scene, SelectionOptions, select_most_visible,
 };
 use crate::model_side::ModelSide;
 use crate::prm::{QueryError, Roadmap, VisibilityRequirement};
+use crate::view_samples::{ViewSampling, view_configurations};
 use crate::virtual_ibvs::joint_distance_rad;
 
 /// Points nearer the camera than this are not "in view" for the DVC, m.
@@ -36,6 +40,9 @@ pub struct PlannerModel {
     pub roi: Roi,
     /// The goal box may grow to this factor of the bounds (eq. 6.60).
     pub max_box_growth: f64,
+    /// How far the model's calibration may be off, for
+    /// `plan_uncertainty::EKF_WITH_CALIBRATION` requests.
+    pub calibration: CalibrationTolerances,
 }
 
 impl PlannerModel {
@@ -46,6 +53,7 @@ impl PlannerModel {
         roadmap: Roadmap,
         roi: Roi,
         max_box_growth: f64,
+        calibration: CalibrationTolerances,
     ) -> Self {
         PlannerModel {
             side,
@@ -53,11 +61,15 @@ impl PlannerModel {
             roadmap,
             roi,
             max_box_growth,
+            calibration,
         }
     }
 }
 
 /// Answers `request` (never panics: a malformed one is `BAD_REQUEST`).
+/// A `POSE_TOO_UNCERTAIN` answer keeps its certified path and bounds (only
+/// the goal box is missing): a controller may follow it and servo under its
+/// per-step collision check.
 pub fn answer(model: &PlannerModel, request: &PlanRequest) -> PlanResponse {
     let mut response = PlanResponse {
         request_seq: request.header.seq,
@@ -70,7 +82,9 @@ pub fn answer(model: &PlannerModel, request: &PlanRequest) -> PlanResponse {
         }
         Err((status, why)) => {
             response.status = status;
-            response.waypoints = 0;
+            if status != plan_status::POSE_TOO_UNCERTAIN {
+                response.waypoints = 0;
+            }
             write_text(&mut response.reason, &why);
         }
     }
@@ -99,18 +113,20 @@ fn plan(
     response.q_goal_rad = q_goal;
 
     let dvc;
+    let mut extra = Vec::new();
     let visibility = if keep_visible {
         dvc = model
             .side
             .visibility_check(&b_t_o, &model.roi, DVC_NEAR_M)
             .map_err(|e| bad(format!("visibility check: {e}")))?;
+        extra = seeing_configurations(model, &dvc, &b_t_o, &q_start, &q_goal, request.header.seq);
         VisibilityRequirement::KeepInView(&dvc)
     } else {
         VisibilityRequirement::Ignore
     };
     let path = model
         .roadmap
-        .query(&q_start, &q_goal, &visibility)
+        .query_with(&q_start, &q_goal, &visibility, &extra)
         .map_err(|e| refuse_query(&e))?;
     if path.waypoints_rad.len() > MAX_PATH_WAYPOINTS {
         return Err((
@@ -168,6 +184,41 @@ fn plan(
     ))
 }
 
+/// Configurations that see the object around the start-goal camera line,
+/// free and in view (`view_samples`): the visible vertices of this query.
+fn seeing_configurations(
+    model: &PlannerModel,
+    dvc: &DvcCheck,
+    b_t_o: &Isometry3<f64>,
+    q_start: &Joints,
+    q_goal: &Joints,
+    seed: u64,
+) -> Vec<Joints> {
+    let points = model.side.points_in_base_m(b_t_o);
+    let centroid =
+        points.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / points.len().max(1) as f64;
+    let sampling = ViewSampling {
+        seed,
+        ..ViewSampling::default()
+    };
+    let arm = &model.side.arm;
+    view_configurations(
+        arm,
+        &model.side.e_t_c,
+        &Point3::from(centroid),
+        q_start,
+        q_goal,
+        &sampling,
+        |q| {
+            arm.limits().contains(q)
+                && model.collision.usable_distance_m(q) > 0.0
+                && dvc
+                    .margin(q)
+                    .is_ok_and(|m| m.margin_m > dvc.config().tolerance_m)
+        },
+    )
+}
+
 fn validate(request: &PlanRequest) -> Result<(), Refusal> {
     let finite = |what: &str, values: &[f64]| {
         values
@@ -193,14 +244,15 @@ fn validate(request: &PlanRequest) -> Result<(), Refusal> {
     }
     match request.uncertainty {
         plan_uncertainty::CONFIGURED => finite("delta", &request.delta),
-        plan_uncertainty::EKF => {
+        plan_uncertainty::EKF | plan_uncertainty::EKF_WITH_CALIBRATION => {
             finite("covariance", &request.covariance)?;
             finite("k_sigma", &[request.k_sigma])
         }
         other => Err(bad(format!(
-            "uncertainty = {other}, expected {} (configured) or {} (EKF)",
+            "uncertainty = {other}, expected {} (configured), {} (EKF) or {} (EKF with calibration)",
             plan_uncertainty::CONFIGURED,
-            plan_uncertainty::EKF
+            plan_uncertainty::EKF,
+            plan_uncertainty::EKF_WITH_CALIBRATION
         ))),
     }
 }
@@ -277,20 +329,27 @@ fn refuse_query(e: &QueryError) -> Refusal {
 }
 
 fn uncertainty(model: &PlannerModel, request: &PlanRequest) -> Result<PoseDelta, Refusal> {
+    let ekf = || EkfPose {
+        c_t_o: model
+            .side
+            .arm
+            .camera_pose(&request.q_start_rad, &model.side.e_t_c)
+            .inverse()
+            * request.b_t_o.to_isometry(),
+        covariance: Matrix6::from_row_slice(&request.covariance),
+        k_sigma: request.k_sigma,
+    };
     let source = match request.uncertainty {
-        plan_uncertainty::EKF => {
-            let c_t_o = model
-                .side
-                .arm
-                .camera_pose(&request.q_start_rad, &model.side.e_t_c)
-                .inverse()
-                * request.b_t_o.to_isometry();
-            UncertaintySource::Ekf(EkfPose {
-                c_t_o,
-                covariance: Matrix6::from_row_slice(&request.covariance),
-                k_sigma: request.k_sigma,
-            })
-        }
+        plan_uncertainty::EKF => UncertaintySource::Ekf(ekf()),
+        plan_uncertainty::EKF_WITH_CALIBRATION => UncertaintySource::EkfWithCalibration {
+            ekf: ekf(),
+            calibration: CalibrationModel {
+                intrinsics: model.side.camera,
+                object_points_m: model.side.object_points_m.clone(),
+                o_t_c_desired: request.o_t_c_desired.to_isometry(),
+                tolerances: model.calibration,
+            },
+        },
         _ => {
             let [x, y, z, a, b, c] = request.delta;
             UncertaintySource::Configured(

@@ -13,15 +13,15 @@ use common::record::{
 pub const FLUSH_INTERVAL_NS: u64 = 250_000_000;
 
 /// Processes whose `status/<process>` heartbeats are recorded by default.
-pub const DEFAULT_STATUS_OF: &str = "joint-server,camera,tracker,observer,dcc,mpc,ibvs";
+pub const DEFAULT_STATUS_OF: &str = "joint-server,camera,tracker,observer,dcc,planner,mpc,ibvs";
 
 /// Largest number of status topics: the WaitSet wrapper takes 64 inputs and
-/// seven are the data topics.
+/// eight are the data topics.
 pub const MAX_STATUS_TOPICS: usize = 64 - DATA_TOPICS.len();
 
 /// The data topics of docs/DESIGN.md §3 (topics) the recorder subscribes to (all but the
 /// request-response pair), in the order its WaitSet attaches them.
-pub const DATA_TOPICS: [&str; 7] = [
+pub const DATA_TOPICS: [&str; 8] = [
     topic::JOINT_STATE,
     topic::JOINT_COMMAND,
     topic::IMAGE,
@@ -29,6 +29,7 @@ pub const DATA_TOPICS: [&str; 7] = [
     topic::POSE,
     topic::CONTROL_STATUS,
     topic::SIM_TRUTH,
+    topic::PLANNED_PATH,
 ];
 
 /// Every topic recorded: the data topics, then `status/<process>` per process.

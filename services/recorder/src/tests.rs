@@ -30,15 +30,17 @@ fn header(status_of: &[&str]) -> RecordHeader {
 #[test]
 fn topics_are_the_contract_minus_the_rpc_plus_one_status_per_process() {
     let topics = recorded_topics(&["mpc".into(), "dcc".into()]);
-    assert_eq!(topics.len(), 9);
+    assert_eq!(topics.len(), 10);
     assert_eq!(topics[0], "robot/joint_state");
     assert!(topics.contains(&"sim/truth".to_string()));
     assert!(topics.contains(&"control/status".to_string()));
+    assert!(topics.contains(&"planning/path".to_string()));
     assert!(!topics.iter().any(|t| t.starts_with("safety/")));
-    assert_eq!(&topics[7..], ["status/mpc", "status/dcc"]);
+    assert!(!topics.contains(&"planning/plan/request".to_string()));
+    assert_eq!(&topics[8..], ["status/mpc", "status/dcc"]);
     assert_eq!(
         DEFAULT_STATUS_OF.split(',').count(),
-        7,
+        8,
         "joint-server .. ibvs"
     );
 }
@@ -93,7 +95,7 @@ fn recording_writes_frames_reports_gaps_and_restarts() {
     assert_eq!((g.messages, g.gaps, g.missing, g.restarts), (5, 1, 2, 1));
     let record = Record::open(&path).expect("open");
     assert_eq!(record.frames.len(), 6);
-    assert_eq!(record.header.topics.len(), 8);
+    assert_eq!(record.header.topics.len(), 9);
 }
 
 #[test]

@@ -6,6 +6,8 @@ use common::config::Scenario;
 use common::record::{RECORD_FILE, Record, SUMMARY_FILE, summarize_run_dir};
 use common::reference::{REFERENCE_FEATURES_FILE, ReferenceFeatures};
 
+use crate::planned::{PlannedMotion, load_planned};
+
 /// Everything the plots read from a run directory.
 pub struct RunData {
     pub dir: PathBuf,
@@ -20,6 +22,8 @@ pub struct RunData {
     pub notes: Vec<String>,
     /// First frame's receive stamp: time zero of every plot.
     pub t0_ns: u64,
+    /// The `planning/path` plans followed, in order (empty without any).
+    pub planned: Vec<PlannedMotion>,
 }
 
 impl RunData {
@@ -61,6 +65,12 @@ impl RunData {
         };
         let summary = load_summary(dir, &mut notes);
         let t0_ns = record.frames.first().map(|f| f.recv_ns).unwrap_or(0);
+        let planned = load_planned(
+            &record,
+            scenario.as_ref(),
+            |ns| t_rel(ns, t0_ns),
+            &mut notes,
+        );
         Ok(RunData {
             dir: dir.to_path_buf(),
             record,
@@ -69,12 +79,13 @@ impl RunData {
             summary,
             notes,
             t0_ns,
+            planned,
         })
     }
 
     /// Seconds since the first frame.
     pub fn t(&self, ns: u64) -> f64 {
-        (ns as i128 - self.t0_ns as i128) as f64 * 1e-9
+        t_rel(ns, self.t0_ns)
     }
 
     /// Image size, px: scenario truth camera, else reference, else the
@@ -108,6 +119,11 @@ impl RunData {
             .unwrap_or(1.0);
         0.0..end.max(1e-3)
     }
+}
+
+/// Seconds from `t0_ns` to `ns` (negative before it).
+fn t_rel(ns: u64, t0_ns: u64) -> f64 {
+    (ns as i128 - t0_ns as i128) as f64 * 1e-9
 }
 
 fn load_summary(dir: &Path, notes: &mut Vec<String>) -> Option<serde_json::Value> {

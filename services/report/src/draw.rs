@@ -33,6 +33,9 @@ pub const COLORS: [RGBColor; 6] = [
 pub const LIMIT_COLOR: RGBColor = RGBColor(200, 0, 0);
 pub const BAND_COLOR: RGBColor = RGBColor(30, 110, 220);
 pub const GREY: RGBColor = RGBColor(120, 120, 120);
+/// Colour of the planned paths (joint trajectories, camera path, motion
+/// bands): apart from the measured lines (colours 0, 1) it is drawn over.
+pub const PLANNED_COLOR: RGBColor = COLORS[4];
 
 pub fn color(i: usize) -> RGBColor {
     COLORS[i % COLORS.len()]
@@ -138,6 +141,18 @@ pub struct Shade {
     pub y: (f64, f64),
 }
 
+/// A dashed overlay with optional markers: something planned or bounding
+/// (a planned trajectory and its waypoints, a goal box edge), drawn over the
+/// measured lines so that both stay visible where they coincide.
+pub struct Dashed {
+    /// Legend entry; empty for none (repeat overlays label only one).
+    pub label: String,
+    pub color: RGBColor,
+    pub pts: Vec<(f64, f64)>,
+    /// Filled dots, e.g. the waypoints at the segment ends.
+    pub markers: Vec<(f64, f64)>,
+}
+
 /// A chart of lines against a shared x axis.
 #[derive(Default)]
 pub struct Panel {
@@ -152,6 +167,13 @@ pub struct Panel {
     pub shade_label: String,
     /// Forced x range (else from the data).
     pub x_range: Option<Range<f64>>,
+    /// Dashed overlays, drawn last.
+    pub dashed: Vec<Dashed>,
+    /// Full-height background bands `[x0, x1]` (e.g. a planned motion's
+    /// interval), their colour and legend label.
+    pub x_bands: Vec<(f64, f64)>,
+    pub x_band_color: Option<RGBColor>,
+    pub x_band_label: String,
 }
 
 /// Padded range over `values` (finite ones); `None` without any.
@@ -197,8 +219,14 @@ pub fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) 
         .iter()
         .flat_map(|l| l.pts.iter().map(|q| q.1))
         .chain(p.limits.iter().map(|l| l.0))
-        .chain(p.shades.iter().flat_map(|s| [s.y.0, s.y.1]));
+        .chain(p.shades.iter().flat_map(|s| [s.y.0, s.y.1]))
+        .chain(
+            p.dashed
+                .iter()
+                .flat_map(|d| d.pts.iter().chain(&d.markers).map(|q| q.1)),
+        );
     let y_range = range_of(ys, 0.05).unwrap_or(0.0..1.0);
+    let (y0, y1) = (y_range.start, y_range.end);
     let mut chart = ChartBuilder::on(area)
         .caption(&p.title, font(16))
         .margin(8)
@@ -214,6 +242,20 @@ pub fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) 
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
     let mut legend = false;
+    if !p.x_bands.is_empty() {
+        let c = p.x_band_color.unwrap_or(GREY);
+        let anno = chart.draw_series(
+            p.x_bands
+                .iter()
+                .map(|b| Rectangle::new([(b.0, y0), (b.1, y1)], c.mix(0.12).filled())),
+        )?;
+        if !p.x_band_label.is_empty() {
+            legend = true;
+            anno.label(p.x_band_label.as_str()).legend(move |(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 20, y + 5)], c.mix(0.25).filled())
+            });
+        }
+    }
     if !p.shades.is_empty() {
         let style = BAND_COLOR.mix(0.18).filled();
         let anno = chart.draw_series(
@@ -251,6 +293,23 @@ pub fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) 
                 PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
             });
         }
+    }
+    for d in &p.dashed {
+        let c = d.color;
+        let style = c.stroke_width(2);
+        let anno = chart.draw_series(DashedLineSeries::new(d.pts.iter().copied(), 8, 5, style))?;
+        if !d.label.is_empty() {
+            legend = true;
+            anno.label(d.label.as_str()).legend(move |(x, y)| {
+                plotters::element::DashedPathElement::new(
+                    vec![(x, y), (x + 20, y)],
+                    6,
+                    3,
+                    c.stroke_width(2),
+                )
+            });
+        }
+        chart.draw_series(d.markers.iter().map(|m| Circle::new(*m, 4, c.filled())))?;
     }
     if legend {
         chart

@@ -12,6 +12,7 @@ pub mod html;
 pub mod image_paths;
 pub mod joint_bounds;
 pub mod latency;
+pub mod planned;
 pub mod pose;
 pub mod series;
 pub mod spatial;

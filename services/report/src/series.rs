@@ -1,12 +1,14 @@
-//! Time plots: joints with limits and the DCC box, velocities with limits,
-//! image error and true clearance.
+//! Time plots: joints with limits, the DCC box and the planned paths,
+//! velocities with limits, image error and true clearance.
 
 use common::msg::active_constraint::DCC_BOX;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::data::{RunData, per_joint};
-use crate::draw::{DrawResult, Line, Panel, Shade, color, draw_panel, font};
+use crate::draw::{
+    BAND_COLOR, Dashed, DrawResult, Line, PLANNED_COLOR, Panel, Shade, color, draw_panel, font,
+};
 
 const T_DESC: &str = "t [s]";
 
@@ -33,7 +35,58 @@ fn dcc_shades(run: &RunData, j: usize) -> Vec<Shade> {
     out
 }
 
-/// Joint positions (and the server's reference) with the joint limits.
+/// Joint `j` of every planned path: the dashed trajectory with its waypoints
+/// and, for a certified plan, the goal box edges from the path's end until
+/// the next plan (or the end of the run), in the DCC box colour since the
+/// DCC box then keeps the servoing inside it. Also the motions' intervals.
+fn planned_overlays(run: &RunData, j: usize) -> (Vec<Dashed>, Vec<(f64, f64)>) {
+    let mut dashed = Vec::new();
+    let mut bands = Vec::new();
+    let run_end = run.time_range().end;
+    let mut labelled_box = false;
+    for (k, m) in run.planned.iter().enumerate() {
+        let (t0, t1) = (m.t_start_s, m.t_end_s());
+        bands.push((t0, t1));
+        dashed.push(Dashed {
+            label: if k == 0 {
+                "planned path".into()
+            } else {
+                String::new()
+            },
+            color: PLANNED_COLOR,
+            pts: m.trajectory.iter().map(|(t, q)| (*t, q[j])).collect(),
+            markers: m.waypoints.iter().map(|(t, q)| (*t, q[j])).collect(),
+        });
+        let (lo, hi) = (m.path.box_min_rad[j], m.path.box_max_rad[j]);
+        if m.path.box_certified == 0 || !lo.is_finite() || !hi.is_finite() {
+            continue;
+        }
+        let until = run
+            .planned
+            .get(k + 1)
+            .map(|n| n.t_start_s)
+            .unwrap_or(run_end)
+            .max(t1);
+        for (i, y) in [lo, hi].into_iter().enumerate() {
+            let label = if !labelled_box && i == 0 {
+                labelled_box = true;
+                "certified goal box".to_string()
+            } else {
+                String::new()
+            };
+            dashed.push(Dashed {
+                label,
+                color: BAND_COLOR,
+                pts: vec![(t1, y), (until, y)],
+                markers: Vec::new(),
+            });
+        }
+    }
+    (dashed, bands)
+}
+
+/// Joint positions (and the server's reference) with the joint limits and
+/// the planned paths the controller followed.
 pub fn joints<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData) -> DrawResult<DB> {
     let root = root.titled("Joint positions", font(22))?;
     let q = per_joint(run, run.record.joint_states(), |s| s.q_rad);
@@ -44,6 +97,7 @@ pub fn joints<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData) 
             limits.push((s.robot.q_min_rad[j], "limits".to_string()));
             limits.push((s.robot.q_max_rad[j], "limits".to_string()));
         }
+        let (dashed, x_bands) = planned_overlays(run, j);
         let panel = Panel {
             title: format!("q{}", j + 1),
             x_desc: T_DESC.into(),
@@ -56,6 +110,10 @@ pub fn joints<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, run: &RunData) 
             shades: dcc_shades(run, j),
             shade_label: "DCC box (active)".into(),
             x_range: Some(run.time_range()),
+            dashed,
+            x_bands,
+            x_band_color: Some(PLANNED_COLOR),
+            x_band_label: "planned motion".into(),
         };
         draw_panel(area, &panel)?;
     }

@@ -1,5 +1,5 @@
 //! Plots in space: the features' image trajectories (thesis Fig. 6.5) and
-//! the true camera path among the obstacles.
+//! the true camera path among the obstacles, with the planned camera paths.
 
 use std::collections::BTreeMap;
 
@@ -8,7 +8,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::data::RunData;
-use crate::draw::{DrawResult, GREY, LIMIT_COLOR, color, font, no_data, thin};
+use crate::draw::{DrawResult, GREY, LIMIT_COLOR, PLANNED_COLOR, color, font, no_data, thin};
 
 /// Image trajectory of every feature (by model index) over the frame.
 pub fn image_trajectories<DB: DrawingBackend>(
@@ -163,7 +163,8 @@ fn obstacle_corners(run: &RunData) -> Vec<(String, Vec<Point3<f64>>)> {
 }
 
 /// True camera path (`sim/truth` bTc) in three projections with the model
-/// obstacles' outlines.
+/// obstacles' outlines and, dashed, the camera paths of the planned joint
+/// paths through the model kinematics (what the controller expected).
 pub fn camera_path<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     run: &RunData,
@@ -171,22 +172,37 @@ pub fn camera_path<DB: DrawingBackend>(
     let path: Vec<[f64; 3]> = run.record.sim_truth().map(|(_, s)| s.b_t_c.xyz_m).collect();
     let object: Option<[f64; 3]> = run.record.sim_truth().last().map(|(_, s)| s.b_t_o.xyz_m);
     let obstacles = obstacle_corners(run);
-    let root = root.titled("True camera path in the base frame (sim/truth)", font(22))?;
+    let title = if run.planned.is_empty() {
+        "True camera path in the base frame (sim/truth)"
+    } else {
+        "True camera path in the base frame (sim/truth) and the planned path (model kinematics)"
+    };
+    let root = root.titled(title, font(22))?;
     let panels = root.split_evenly((1, 3));
     let axes = [(0usize, 1usize, "x-y"), (0, 2, "x-z"), (1, 2, "y-z")];
     let names = ["x [m]", "y [m]", "z [m]"];
     for (area, (a, b, title)) in panels.iter().zip(axes) {
-        let pts: Vec<(f64, f64)> = path
-            .iter()
-            .map(|p| (p[a], p[b]))
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
-            .collect();
+        let pts = project(&path, a, b);
         let hulls: Vec<(String, Vec<(f64, f64)>)> = obstacles
             .iter()
             .map(|(n, c)| (n.clone(), hull(c.iter().map(|p| (p[a], p[b])).collect())))
             .collect();
-        // Equal scales: one span for both axes, centred on the path.
-        let (xr, yr) = square_ranges(&pts, object.map(|o| (o[a], o[b])));
+        let planned: Vec<(Projected, Projected)> = run
+            .planned
+            .iter()
+            .map(|m| {
+                (
+                    project(&m.camera_m, a, b),
+                    project(&m.camera_waypoints_m, a, b),
+                )
+            })
+            .collect();
+        // Equal scales: one span for both axes, centred on the paths.
+        let extra = object
+            .map(|o| (o[a], o[b]))
+            .into_iter()
+            .chain(planned.iter().flat_map(|p| p.0.iter().copied()));
+        let (xr, yr) = square_ranges(&pts, extra);
         let mut chart = ChartBuilder::on(area)
             .caption(title, font(18))
             .margin(10)
@@ -221,6 +237,26 @@ pub fn camera_path<DB: DrawingBackend>(
             chart.draw_series([Circle::new(*s, 6, c.stroke_width(2))])?;
             chart.draw_series([Cross::new(*e, 6, c.stroke_width(2))])?;
         }
+        for (k, (line, marks)) in planned.iter().enumerate() {
+            let style = PLANNED_COLOR.stroke_width(2);
+            let anno =
+                chart.draw_series(DashedLineSeries::new(line.iter().copied(), 8, 5, style))?;
+            if k == 0 {
+                anno.label("planned path (model)").legend(move |(x, y)| {
+                    plotters::element::DashedPathElement::new(
+                        vec![(x, y), (x + 20, y)],
+                        6,
+                        3,
+                        style,
+                    )
+                });
+            }
+            chart.draw_series(
+                marks
+                    .iter()
+                    .map(|m| Circle::new(*m, 4, PLANNED_COLOR.filled())),
+            )?;
+        }
         if let Some(o) = object {
             chart
                 .draw_series([TriangleMarker::new((o[a], o[b]), 7, BLACK.filled())])?
@@ -240,9 +276,21 @@ pub fn camera_path<DB: DrawingBackend>(
     Ok(())
 }
 
+/// 3-D points projected on one panel's axes.
+type Projected = Vec<(f64, f64)>;
+
+/// Finite `(p[a], p[b])` of 3-D points.
+fn project(points: &[[f64; 3]], a: usize, b: usize) -> Projected {
+    points
+        .iter()
+        .map(|p| (p[a], p[b]))
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .collect()
+}
+
 fn square_ranges(
     pts: &[(f64, f64)],
-    extra: Option<(f64, f64)>,
+    extra: impl Iterator<Item = (f64, f64)>,
 ) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     let all = pts.iter().copied().chain(extra);
     let (mut x0, mut x1, mut y0, mut y1) = (

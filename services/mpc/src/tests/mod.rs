@@ -5,4 +5,5 @@ mod conrod;
 mod fast_paths;
 mod gradient;
 mod inputs;
+mod path_plan;
 mod scenario;

@@ -65,6 +65,24 @@ pub struct CalibrationTolerances {
     pub object_point_m: f64,
 }
 
+impl CalibrationTolerances {
+    /// A hand-measured lab calibration (thesis 6.9.1: eTc and the object
+    /// points measured by hand, the intrinsics from a checkerboard): 2 %
+    /// focal length, 10 px principal point, 5 mm and 2 deg of eTc, 1 mm per
+    /// object point. Covers the shipped scenarios' truth-model differences
+    /// (1.4 % focal, 4 mm and 1.3 deg of eTc, 0.7 mm of points). The point
+    /// tolerance dominates on a small, nearly planar object (the conrod: 1 mm
+    /// per point is worth about 0.2 rad of out-of-plane rotation, every
+    /// point's error taken in its worst direction).
+    pub const HAND_MEASURED: CalibrationTolerances = CalibrationTolerances {
+        focal_rel: 0.02,
+        principal_point_px: 10.0,
+        e_t_c_translation_m: 0.005,
+        e_t_c_rotation_rad: 2.0 * std::f64::consts::PI / 180.0,
+        object_point_m: 0.001,
+    };
+}
+
 /// What the estimator believed, where the loop closes, and how wrong the
 /// beliefs may be.
 #[derive(Debug, Clone, PartialEq)]

@@ -52,7 +52,7 @@ pub struct DccBox {
 /// uncertain for planning then servoing (6.7.5); observe more.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TooUncertain {
-    #[error("the closed-loop goal is undefined at deviation {deviation:?}: {cause}")]
+    #[error("the closed-loop goal is undefined at deviation {deviation}: {cause}")]
     GoalUndefined {
         deviation: PoseDeviation,
         cause: GoalFailure,

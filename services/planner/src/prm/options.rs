@@ -122,6 +122,10 @@ pub struct QueryStats {
     /// Edges the search relaxed that the DVC was asked about (cached).
     pub dvc_checks: usize,
     pub dvc_certified: usize,
+    /// Roadmap waypoints the shortcutting removed.
+    pub shortcut_removed: usize,
+    /// Vertices added for this query only ([`super::Roadmap::query_with`]).
+    pub extra_vertices: usize,
 }
 
 /// Which end of a query.

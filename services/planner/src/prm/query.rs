@@ -15,6 +15,10 @@ const COST_SCALE: f64 = 1e9;
 /// Candidate vertices tried per connection, as a multiple of
 /// `connect_neighbours`: bounds the work when the nearest ones are blocked.
 const CONNECT_TRIES_FACTOR: usize = 4;
+/// Bisection depth of the start and goal links: an end a controller
+/// stopped at lies near an obstacle, and its first pieces must be about as
+/// short as its clearance (a few links per query, so depth is cheap).
+const ENDPOINT_BISECTION_DEPTH: u32 = super::MAX_EDGE_BISECTION_DEPTH;
 
 /// Whether the plan must keep the object in view (thesis 5.5.3).
 #[derive(Debug, Clone, Copy)]
@@ -49,25 +53,41 @@ impl Roadmap {
         goal: &Joints,
         visibility: &VisibilityRequirement<'_>,
     ) -> Result<PlannedPath, QueryError> {
+        self.query_with(start, goal, visibility, &[])
+    }
+
+    /// [`Self::query`] on the roadmap plus `extra` vertices of this query
+    /// only (e.g. configurations that see the object, which a roadmap of the
+    /// static workspace rarely has); each extra one is linked like a vertex
+    /// of the roadmap, by certified segments to its nearest neighbours.
+    pub fn query_with(
+        &self,
+        start: &Joints,
+        goal: &Joints,
+        visibility: &VisibilityRequirement<'_>,
+        extra: &[Joints],
+    ) -> Result<PlannedPath, QueryError> {
         let start_sample = self.endpoint(start, QueryEnd::Start, visibility)?;
         let goal_sample = self.endpoint(goal, QueryEnd::Goal, visibility)?;
         let mut stats = QueryStats::default();
-        let start_links = self.connect(&start_sample, &mut stats);
-        let goal_links = self.connect(&goal_sample, &mut stats);
+        let n = self.vertices.len();
+        let all: Vec<Joints> = self.vertices.iter().chain(extra).copied().collect();
+        let (extra_links, roadmap_to_extra) = self.link_extra(&all, n, &mut stats);
+        let start_links = self.connect(&all, &start_sample, &mut stats);
+        let goal_links = self.connect(&all, &goal_sample, &mut stats);
         stats.start_links = start_links.len();
         stats.goal_links = goal_links.len();
         stats.connections_tried += 1;
         let direct = self
             .certifier
-            .certify_samples(&start_sample, &goal_sample)
+            .certify_samples_to_depth(&start_sample, &goal_sample, ENDPOINT_BISECTION_DEPTH)
             .certified;
 
-        let n = self.vertices.len();
-        let (s_node, g_node) = (n, n + 1);
+        let (s_node, g_node) = (all.len(), all.len() + 1);
         let position = |node: usize| match node {
             _ if node == s_node => start,
             _ if node == g_node => goal,
-            _ => &self.vertices[node],
+            _ => &all[node],
         };
         let mut goal_neighbours: HashMap<usize, f64> = HashMap::new();
         for &(v, length) in &goal_links {
@@ -86,7 +106,13 @@ impl Roadmap {
             } else if u == g_node {
                 Vec::new()
             } else {
-                let mut links = self.adjacency[u].clone();
+                let mut links = if u < n {
+                    let mut l = self.adjacency[u].clone();
+                    l.extend(roadmap_to_extra.get(&u).into_iter().flatten());
+                    l
+                } else {
+                    extra_links[u - n].clone()
+                };
                 if let Some(&length) = goal_neighbours.get(&u) {
                     links.push((g_node, length));
                 }
@@ -129,12 +155,16 @@ impl Roadmap {
                 goal_links: stats.goal_links,
             });
         };
+        let roadmap_path: Vec<Joints> = nodes.iter().map(|&u| *position(u)).collect();
+        let kept = super::shortcut::shortcut(&roadmap_path, &self.certifier, visibility);
+        stats.shortcut_removed = roadmap_path.len() - kept.len();
+        let nodes: Vec<usize> = kept.iter().map(|&k| nodes[k]).collect();
         let waypoints_rad: Vec<Joints> = nodes.iter().map(|&u| *position(u)).collect();
         let length = waypoints_rad
             .windows(2)
             .map(|w| self.metric.distance(&w[0], &w[1]))
             .sum();
-        let vertex_indices = nodes.into_iter().filter(|&u| u < n).collect();
+        let vertex_indices = nodes.into_iter().filter(|&u| u < all.len()).collect();
         Ok(PlannedPath {
             waypoints_rad,
             vertex_indices,
@@ -185,13 +215,50 @@ impl Roadmap {
         Ok(sample)
     }
 
+    /// Links of each extra vertex `all[n..]` (as [`Self::connect`]), and
+    /// the same links seen from the roadmap vertices they reach.
+    #[allow(
+        clippy::type_complexity,
+        reason = "two adjacency lists, named at the call"
+    )]
+    fn link_extra(
+        &self,
+        all: &[Joints],
+        n: usize,
+        stats: &mut QueryStats,
+    ) -> (Vec<Vec<(usize, f64)>>, HashMap<usize, Vec<(usize, f64)>>) {
+        let mut extra_links: Vec<Vec<(usize, f64)>> = vec![Vec::new(); all.len() - n];
+        let mut roadmap_to_extra: HashMap<usize, Vec<(usize, f64)>> = HashMap::new();
+        for e in n..all.len() {
+            let sample = self.certifier.sample(&all[e]);
+            if sample.usable_m <= 0.0 {
+                continue;
+            }
+            for (v, length) in self.connect(all, &sample, stats) {
+                if v == e {
+                    continue;
+                }
+                extra_links[e - n].push((v, length));
+                if v < n {
+                    roadmap_to_extra.entry(v).or_default().push((e, length));
+                } else {
+                    extra_links[v - n].push((e, length));
+                }
+            }
+        }
+        stats.extra_vertices = all.len() - n;
+        (extra_links, roadmap_to_extra)
+    }
+
     /// Up to `connect_neighbours` certified links from `end` to the nearest
-    /// vertices within the maximum edge length: (vertex, length).
-    fn connect(&self, end: &Sample, stats: &mut QueryStats) -> Vec<(usize, f64)> {
+    /// of `all` within the maximum edge length: (vertex, length).
+    fn connect(&self, all: &[Joints], end: &Sample, stats: &mut QueryStats) -> Vec<(usize, f64)> {
         let wanted = self.options.connect_neighbours;
         let candidates = self
             .metric
-            .nearest(&self.vertices, &end.q, self.options.max_edge());
+            .nearest(all, &end.q, self.options.max_edge())
+            .into_iter()
+            .filter(|&(_, length)| length > 0.0);
         let mut links = Vec::new();
         for (v, length) in candidates
             .into_iter()
@@ -203,8 +270,11 @@ impl Roadmap {
             stats.connections_tried += 1;
             // Vertices were sampled with the same certifier: resampling
             // them costs one distance query and keeps the roadmap lean.
-            let vertex = self.certifier.sample(&self.vertices[v]);
-            if self.certifier.certify_samples(end, &vertex).certified {
+            let vertex = self.certifier.sample(&all[v]);
+            let certificate =
+                self.certifier
+                    .certify_samples_to_depth(end, &vertex, ENDPOINT_BISECTION_DEPTH);
+            if certificate.certified {
                 links.push((v, length));
             }
         }

@@ -190,6 +190,13 @@ impl SegmentCertifier {
 
     /// [`Self::certify`] with both ends already sampled.
     pub fn certify_samples(&self, a: &Sample, b: &Sample) -> Certificate {
+        self.certify_samples_to_depth(a, b, self.depth)
+    }
+
+    /// [`Self::certify_samples`] with its own bisection depth: a query end
+    /// near an obstacle (where a controller stopped) needs pieces as short
+    /// as its clearance, about log2(sweep / clearance) halvings.
+    pub fn certify_samples_to_depth(&self, a: &Sample, b: &Sample, max_depth: u32) -> Certificate {
         let mut done = Certificate {
             certified: false,
             pieces: 0,
@@ -209,7 +216,7 @@ impl SegmentCertifier {
                 }
                 continue;
             }
-            if *depth >= self.depth {
+            if *depth >= max_depth {
                 return done;
             }
             let q_mid: Joints = std::array::from_fn(|j| 0.5 * (left.q[j] + right.q[j]));

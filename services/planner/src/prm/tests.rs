@@ -6,6 +6,7 @@
 //! Larger runs: PRM_TEST_SAMPLES (vertices tried) and PRM_TEST_DENSE
 //! (oracle samples per edge).
 
+mod extra;
 mod oracle;
 mod sweep;
 
@@ -64,7 +65,7 @@ pub fn options(bound: SweepBound) -> PrmOptions {
     }
 }
 
-fn bar_roadmap(bound: SweepBound) -> Roadmap {
+pub fn bar_roadmap(bound: SweepBound) -> Roadmap {
     Roadmap::build(&model_with_bar(), &options(bound), 7).expect("valid options")
 }
 

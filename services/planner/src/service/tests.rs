@@ -42,7 +42,14 @@ fn planner_with(collision: CollisionModel, vertex_samples: usize) -> PlannerMode
     let roadmap = Roadmap::build(&collision, &options, 11).expect("roadmap");
     let side = ModelSide::from_scenario(&s).expect("model side");
     let roi = Roi::from_image(&s.model.camera, s.model.mpc.fov_margin_px).expect("ROI");
-    PlannerModel::new(side, collision, roadmap, roi, 1.0)
+    PlannerModel::new(
+        side,
+        collision,
+        roadmap,
+        roi,
+        1.0,
+        crate::bounds::CalibrationTolerances::HAND_MEASURED,
+    )
 }
 
 fn conrod_model() -> CollisionModel {
@@ -202,4 +209,65 @@ fn the_blocked_route_is_planned_around_the_bar() {
     for w in r.path_rad[..n].windows(2) {
         assert!(p.roadmap.segment_certified(&w[0], &w[1]), "{w:?}");
     }
+}
+
+/// Where the MPC stops in front of the bar of config/blocked.toml (a
+/// recorded run's plan start), and the observer's estimate there.
+const BLOCKED_STOP: [f64; 6] = [1.68495, 1.24094, -2.69311, -0.06164, -1.67312, 0.40753];
+const BLOCKED_ESTIMATE: Pose = Pose {
+    xyz_m: [0.13488, 0.46990, 0.17505],
+    zyx_rad: [2.37651, 0.16504, -0.02697],
+};
+
+/// From the stop near the bar, a path that keeps the object in the ROI:
+/// the roadmap alone has none (its vertices ignore the object), the view
+/// samples of the query supply it. Every segment passes the DCC and the DVC.
+#[test]
+fn from_the_stop_at_the_bar_a_path_in_view_goes_around_it() {
+    let blocked = load("blocked.toml");
+    let collision = CollisionModel::new(&blocked.model.collision).expect("geometry");
+    let p = planner_with(collision, 600);
+    let mut r = request(SMALL);
+    r.q_start_rad = BLOCKED_STOP;
+    r.b_t_o = BLOCKED_ESTIMATE;
+    r.keep_visible = 1;
+    r.uncertainty = plan_uncertainty::EKF_WITH_CALIBRATION;
+    let mut covariance = [0.0; 36];
+    for (i, sigma) in [3e-4, 3e-4, 1e-3, 4e-3, 1e-2, 1e-2].iter().enumerate() {
+        covariance[7 * i] = sigma * sigma;
+    }
+    r.covariance = covariance;
+    let answer_ = answer(&p, &r);
+    let why = read_text(&answer_.reason);
+    // The calibration tolerances leave no certifiable goal box on this
+    // small, nearly planar object; the path itself is still answered.
+    assert!(
+        answer_.status == plan_status::PLANNED || answer_.status == plan_status::POSE_TOO_UNCERTAIN,
+        "{why}"
+    );
+    let n = answer_.waypoints as usize;
+    assert!(n >= 3, "{why}");
+    assert_eq!(answer_.path_rad[0], BLOCKED_STOP);
+    let dvc = p
+        .side
+        .visibility_check(&BLOCKED_ESTIMATE.to_isometry(), &p.roi, super::DVC_NEAR_M)
+        .expect("DVC");
+    assert!(
+        !p.roadmap
+            .segment_certified_deep(&BLOCKED_STOP, &answer_.q_goal_rad)
+    );
+    for w in answer_.path_rad[..n].windows(2) {
+        assert!(p.roadmap.segment_certified_deep(&w[0], &w[1]), "{w:?}");
+        let visible = dvc.certify_segment(&w[0], &w[1]).expect("DVC answers");
+        assert!(visible.is_certified(), "{w:?}");
+    }
+    let without_samples = p.roadmap.query(
+        &BLOCKED_STOP,
+        &answer_.q_goal_rad,
+        &crate::prm::VisibilityRequirement::KeepInView(&dvc),
+    );
+    assert!(
+        without_samples.is_err(),
+        "the roadmap alone keeps it in view"
+    );
 }
