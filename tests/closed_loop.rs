@@ -180,25 +180,66 @@ fn ibvs_drives_through_the_blocking_bar_and_the_summary_reports_the_collision() 
     assert_eq!(s.min_true_clearance_m, Some(0.0));
 }
 
+/// Thesis 6.7.5 with real processes: the MPC stops in front of the bar of
+/// config/blocked.toml, asks the planner, follows the certified path as
+/// rest-to-rest segments, then servos to the goal; the record holds the
+/// plan and the phases in order.
 #[test]
-fn a_blocked_route_reaches_the_goal_or_stops_with_a_reason_and_never_collides() {
-    let scenario = blocked_scenario("cl-blocked-cfg");
-    let run = run_experiment("cl-blocked", &scenario, &[]);
+fn a_blocked_route_is_planned_around_then_servoed_to_the_goal() {
+    let run = run_experiment("cl-blocked", &config("blocked.toml"), &[]);
+    assert_converged_safely(&run);
+    let record = Record::open(&run.dir.join(common::record::RECORD_FILE)).expect("record");
+    let plans: Vec<_> = record.planned_paths().collect();
+    assert_eq!(plans.len(), 1, "one plan followed");
+    let (_, plan) = plans[0];
+    let waypoints = plan.waypoints_rad();
+    assert!(waypoints.len() >= 3, "{} waypoints", waypoints.len());
+    // The phases in order: servoing, planning, following, servoing, converged.
+    let mut phases: Vec<u32> = Vec::new();
+    for (_, c) in record.control_status() {
+        if phases.last() != Some(&c.state) {
+            phases.push(c.state);
+        }
+    }
+    let position = |state: u32| phases.iter().position(|&p| p == state);
+    let (planning, following) = (
+        position(control_state::PLANNING).expect("a planning phase"),
+        position(control_state::FOLLOWING_PATH).expect("a following phase"),
+    );
+    let servo_after = phases[following..]
+        .iter()
+        .position(|&p| p == control_state::SERVOING)
+        .expect("servoing after the path");
+    assert!(planning < following && servo_after > 0, "{phases:?}");
+    // Each waypoint was reached at rest: one rest-to-rest command ends there.
+    for w in &waypoints[1..] {
+        assert!(
+            record
+                .joint_commands()
+                .any(|(_, c)| c.q_target_rad == *w && c.qd_target_rad_s == [0.0; 6]),
+            "no rest-to-rest command to waypoint {w:?}"
+        );
+    }
+    assert!(run.dir.join("joints.png").is_file());
+}
+
+/// Without the planner the MPC alone stops in front of the bar, safely,
+/// and says why.
+#[test]
+fn without_the_planner_the_blocked_route_stops_with_a_reason() {
+    let run = run_experiment(
+        "cl-blocked-alone",
+        &config("blocked.toml"),
+        &["--without", "planner"],
+    );
     let s = &run.summary;
     let clearance = s.min_true_clearance_m.expect("true clearance recorded");
     assert!(clearance > 0.0 && !s.collision, "collision: {clearance} m");
     assert!(s.limits_respected);
-    if !s.converged {
-        let record = Record::open(&run.dir.join(common::record::RECORD_FILE)).expect("record");
-        let (_, last) = record.control_status().last().expect("control status");
-        assert!(
-            control_state::is_final(last.state) && last.state != control_state::CONVERGED,
-            "the controller neither converged nor stopped: {}",
-            control_state::name(last.state)
-        );
-        let reason = common::msg::read_text(&last.reason);
-        assert!(!reason.is_empty(), "stopped without a reason");
-        assert!(!run.success, "a stop must fail the run");
-        println!("blocked route: stopped: {reason}");
-    }
+    assert!(!s.converged && !run.success, "{}", s.converged_reason);
+    assert!(
+        s.converged_reason.contains("route blocked") && s.converged_reason.contains("no planner"),
+        "{}",
+        s.converged_reason
+    );
 }

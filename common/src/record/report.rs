@@ -115,6 +115,13 @@ impl RunSummary {
             ),
             ("fov exits (truth)", self.fov_exits.to_string()),
             (
+                "plans followed",
+                match self.planned_motion_s {
+                    Some(t) => format!("{} ({t:.1} s of planned motion)", self.plans_followed),
+                    None => self.plans_followed.to_string(),
+                },
+            ),
+            (
                 "features lost (tracker)",
                 self.features_lost_by_tracker.to_string(),
             ),

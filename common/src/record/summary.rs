@@ -103,6 +103,12 @@ pub struct RunSummary {
     pub limits_respected: bool,
     /// In-to-out transitions of the TRUE projections of the object points.
     pub fov_exits: u64,
+    /// Planned paths the controller followed (`planning/path`, thesis 6.7.5).
+    #[serde(default)]
+    pub plans_followed: u64,
+    /// Their segments' total duration, s (`None` without a plan).
+    #[serde(default)]
+    pub planned_motion_s: Option<f64>,
     /// Valid-to-invalid transitions of tracked features.
     pub features_lost_by_tracker: u64,
     /// Controller solve time per step (`ControlStatus::solve_ns`), ms.
@@ -187,6 +193,8 @@ pub fn summarize(
         max_velocity_limit_ratio: velocity_ratio.map(|(r, _)| r),
         max_velocity_limit_joint: velocity_ratio.map(|(_, j)| j as u32 + 1),
         limits_respected,
+        plans_followed: record.planned_paths().count() as u64,
+        planned_motion_s: planned_motion_s(record),
         fov_exits: fov_exits(
             record,
             &scenario.truth.camera,
@@ -326,6 +334,20 @@ fn limit_ratios(record: &Record, robot: &RobotConfig) -> (Worst, Worst) {
 }
 
 /// Counts, per object point, the times its TRUE projection left the image.
+fn planned_motion_s(record: &Record) -> Option<f64> {
+    let total: f64 = record
+        .planned_paths()
+        .map(|(_, p)| {
+            let segments = (p.waypoints as usize).saturating_sub(1);
+            p.segment_duration_s[..segments.min(p.segment_duration_s.len())]
+                .iter()
+                .filter(|d| d.is_finite())
+                .sum::<f64>()
+        })
+        .sum();
+    (record.planned_paths().next().is_some()).then_some(total)
+}
+
 fn fov_exits(record: &Record, camera: &CameraIntrinsics, points_m: &[[f64; 3]]) -> u64 {
     let mut inside_before: Vec<Option<bool>> = vec![None; points_m.len()];
     let mut exits = 0;

@@ -6,8 +6,8 @@ use super::tests::{defaulted, temp_dir};
 use super::*;
 use crate::config::Scenario;
 use crate::msg::{
-    ControlStatus, Feature, Features, Header, JointCommand, JointState, Joints, Pose, SimTruth,
-    Status, control_state, write_text,
+    ControlStatus, Feature, Features, Header, JointCommand, JointState, Joints, PlannedPath, Pose,
+    SimTruth, Status, control_state, write_text,
 };
 use crate::reference::{ReferenceFeature, ReferenceFeatures};
 
@@ -173,6 +173,7 @@ fn a_converged_run_reports_time_rms_controller_and_statistics() {
     let v = s.max_velocity_limit_ratio.expect("states");
     assert!((v - 0.01 / (2.99 * 0.05)).abs() < 1e-12, "{v}");
     assert_eq!(s.fov_exits, 0);
+    assert_eq!((s.plans_followed, s.planned_motion_s), (0, None));
     let solve = s.solve_time_ms.expect("solves");
     assert_eq!((solve.count, solve.p50, solve.max), (3, 20.0, 30.0));
     let e2e = s.end_to_end_latency_ms.expect("commands");
@@ -362,4 +363,38 @@ fn a_run_directory_is_summarised_and_written_as_json() {
     assert_eq!(value["converged"], serde_json::Value::Bool(true));
     assert_eq!(value["controller"], "mpc");
     assert!(value["time_to_converge_s"].is_number());
+}
+
+#[test]
+fn followed_plans_are_counted_with_their_planned_motion() {
+    let scenario = conrod();
+    let mut frames = converging_run(&scenario);
+    let mut plan = PlannedPath {
+        header: h(1, 2 * S, 0),
+        plan: 1,
+        waypoints: 3,
+        ..PlannedPath::default()
+    };
+    plan.segment_duration_s[0] = 1.5;
+    plan.segment_duration_s[1] = 2.25;
+    frames.push(Frame::new(2 * S, Payload::PlannedPath(Box::new(plan))));
+    let s = summarize(&record(frames), &scenario, None);
+    assert_eq!(s.plans_followed, 1);
+    assert_eq!(
+        s.planned_motion_s,
+        Some(3.75),
+        "only waypoints - 1 segments count"
+    );
+    assert!(
+        s.to_text().contains("1 (3.8 s of planned motion)"),
+        "{}",
+        s.to_text()
+    );
+    // A summary written before the field existed still reads.
+    let mut json: serde_json::Value = serde_json::to_value(&s).expect("json");
+    let object = json.as_object_mut().expect("object");
+    object.remove("plans_followed");
+    object.remove("planned_motion_s");
+    let old: RunSummary = serde_json::from_value(json).expect("an older summary parses");
+    assert_eq!(old.plans_followed, 0);
 }

@@ -455,5 +455,54 @@ fn main() {
         );
         println!("  planned {planned} of {answers}: {reason}");
     }
+    bench_blocked_answer(answers);
     println!("total {:.1} s", total.elapsed().as_secs_f64());
+}
+
+/// Where the MPC stops in front of the bar of config/blocked.toml (a
+/// recorded run's plan start), and the observer's estimate there.
+const BLOCKED_STOP: Joints = [1.68495, 1.24094, -2.69311, -0.06164, -1.67312, 0.40753];
+const BLOCKED_ESTIMATE: Pose = Pose {
+    xyz_m: [0.13488, 0.46990, 0.17505],
+    zyx_rad: [2.37651, 0.16504, -0.02697],
+};
+
+/// The plan-then-servo request of a blocked run: from the stop at the bar,
+/// kept in view (the query's view samples, shortcutting), on the roadmap
+/// `planner serve` builds by default (600 samples, per-part bound).
+fn bench_blocked_answer(answers: usize) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/blocked.toml");
+    let s = Scenario::load(&path).expect("config/blocked.toml");
+    let collision = CollisionModel::new(&s.model.collision).expect("blocked geometry");
+    let options = PrmOptions {
+        vertex_samples: 600,
+        bound: SweepBound::PerPartSegment,
+        metric: JointMetric::SweepWeightedM { max_edge_m: 1.5 },
+        ..PrmOptions::default()
+    };
+    let roadmap = Roadmap::build(&collision, &options, 1).expect("roadmap");
+    let model = planner_model(&s, collision, roadmap);
+    let mut request = conrod_request(&s, true);
+    request.q_start_rad = BLOCKED_STOP;
+    request.b_t_o = BLOCKED_ESTIMATE;
+    let mut samples = Vec::with_capacity(answers);
+    let mut reason = String::new();
+    let mut with_path = 0;
+    for k in 0..answers {
+        // Each request number seeds its own view samples.
+        request.header.seq = k as u64 + 1;
+        let start = Instant::now();
+        let r = black_box(answer(black_box(&model), black_box(&request)));
+        samples.push(start.elapsed().as_nanos() as u64);
+        with_path += usize::from(r.waypoints >= 2);
+        reason = read_text(&r.reason).to_string();
+    }
+    report(
+        "service answer, blocked stop at the bar, keep_visible true (600-sample roadmap)",
+        &mut samples,
+        1e6,
+        "ms",
+        2,
+    );
+    println!("  a path in {with_path} of {answers}: {reason}");
 }

@@ -73,8 +73,8 @@ impl Roadmap {
         let n = self.vertices.len();
         let all: Vec<Joints> = self.vertices.iter().chain(extra).copied().collect();
         let (extra_links, roadmap_to_extra) = self.link_extra(&all, n, &mut stats);
-        let start_links = self.connect(&all, &start_sample, &mut stats);
-        let goal_links = self.connect(&all, &goal_sample, &mut stats);
+        let start_links = self.connect(&all, &start_sample, ENDPOINT_BISECTION_DEPTH, &mut stats);
+        let goal_links = self.connect(&all, &goal_sample, ENDPOINT_BISECTION_DEPTH, &mut stats);
         stats.start_links = start_links.len();
         stats.goal_links = goal_links.len();
         stats.connections_tried += 1;
@@ -234,7 +234,8 @@ impl Roadmap {
             if sample.usable_m <= 0.0 {
                 continue;
             }
-            for (v, length) in self.connect(all, &sample, stats) {
+            let depth = self.options.bisection_depth;
+            for (v, length) in self.connect(all, &sample, depth, stats) {
                 if v == e {
                     continue;
                 }
@@ -251,8 +252,15 @@ impl Roadmap {
     }
 
     /// Up to `connect_neighbours` certified links from `end` to the nearest
-    /// of `all` within the maximum edge length: (vertex, length).
-    fn connect(&self, all: &[Joints], end: &Sample, stats: &mut QueryStats) -> Vec<(usize, f64)> {
+    /// of `all` within the maximum edge length, bisected at most `depth`
+    /// times: (vertex, length).
+    fn connect(
+        &self,
+        all: &[Joints],
+        end: &Sample,
+        depth: u32,
+        stats: &mut QueryStats,
+    ) -> Vec<(usize, f64)> {
         let wanted = self.options.connect_neighbours;
         let candidates = self
             .metric
@@ -271,9 +279,7 @@ impl Roadmap {
             // Vertices were sampled with the same certifier: resampling
             // them costs one distance query and keeps the roadmap lean.
             let vertex = self.certifier.sample(&all[v]);
-            let certificate =
-                self.certifier
-                    .certify_samples_to_depth(end, &vertex, ENDPOINT_BISECTION_DEPTH);
+            let certificate = self.certifier.certify_samples_to_depth(end, &vertex, depth);
             if certificate.certified {
                 links.push((v, length));
             }
