@@ -70,6 +70,10 @@ struct Args {
     /// (plus the planner's calibration tolerances).
     #[arg(long, default_value_t = 3.0)]
     plan_k_sigma: f64,
+    /// Plan with the EKF covariance alone, without the planner's
+    /// calibration tolerances (overconfident: the calibration bias is not in it).
+    #[arg(long)]
+    plan_ekf_only: bool,
 }
 
 fn main() {
@@ -160,6 +164,7 @@ fn main() {
             o_t_c_desired,
             keep_visible: true,
             k_sigma: args.plan_k_sigma,
+            with_calibration: !args.plan_ekf_only,
         },
         timeout: std::time::Duration::from_secs_f64(args.plan_timeout_s),
         max_plans: args.max_plans,

@@ -51,6 +51,10 @@ pub struct PlanAsk {
     pub keep_visible: bool,
     /// Sigmas of the EKF covariance in the pose box.
     pub k_sigma: f64,
+    /// Add the planner's calibration tolerances to the EKF box
+    /// (`EKF_WITH_CALIBRATION`; without: `EKF`, overconfident by the
+    /// calibration bias, docs/DESIGN.md §9).
+    pub with_calibration: bool,
 }
 
 impl PlanAsk {
@@ -66,7 +70,11 @@ impl PlanAsk {
             q_start_rad: *q_start_rad,
             b_t_o: estimate.b_t_o,
             o_t_c_desired: Pose::from_isometry(&self.o_t_c_desired),
-            uncertainty: plan_uncertainty::EKF_WITH_CALIBRATION,
+            uncertainty: if self.with_calibration {
+                plan_uncertainty::EKF_WITH_CALIBRATION
+            } else {
+                plan_uncertainty::EKF
+            },
             keep_visible: u32::from(self.keep_visible),
             covariance,
             k_sigma: self.k_sigma,

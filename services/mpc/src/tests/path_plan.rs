@@ -1,7 +1,7 @@
 //! Plan-then-servo helpers: the taught view recovered by PnP, the path as
 //! joint-server segments, the goal box.
 
-use common::msg::{Header, Pose, PoseEstimate};
+use common::msg::{Header, Pose, PoseEstimate, plan_uncertainty};
 use common::trajectory::{CommandLimits, Quintic, VELOCITY_HEADROOM};
 use nalgebra::Isometry3;
 
@@ -54,6 +54,7 @@ fn the_request_carries_the_pose_block_of_the_ekf_covariance() {
         o_t_c_desired: Isometry3::identity(),
         keep_visible: true,
         k_sigma: 3.0,
+        with_calibration: true,
     };
     let r = ask.request(&QD, &estimate);
     assert_eq!(r.covariance[0], 0.0);
@@ -61,6 +62,15 @@ fn the_request_carries_the_pose_block_of_the_ekf_covariance() {
     assert_eq!(r.covariance[35], 65.0, "row 5, column 5");
     assert_eq!(r.keep_visible, 1);
     assert_eq!(r.q_start_rad, QD);
+    assert_eq!(r.uncertainty, plan_uncertainty::EKF_WITH_CALIBRATION);
+    let ekf_only = PlanAsk {
+        with_calibration: false,
+        ..ask
+    };
+    assert_eq!(
+        ekf_only.request(&QD, &estimate).uncertainty,
+        plan_uncertainty::EKF
+    );
 }
 
 #[test]
