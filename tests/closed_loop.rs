@@ -243,3 +243,46 @@ fn without_the_planner_the_blocked_route_stops_with_a_reason() {
         s.converged_reason
     );
 }
+
+/// A block (model side only) where the taught view puts the camera: the
+/// planner's answer is "goal in collision" (the thesis's virtual collision
+/// at the open-loop goal), and a controller planning from the start stops
+/// with that reason before the arm moves.
+#[test]
+fn a_goal_in_collision_is_refused_and_nothing_moves() {
+    let at_goal = BLOCKED_OBSTACLES.replace(
+        r#"{ name = "bar", size_m = [0.10, 0.06, 0.04], pose = { xyz_m = [-0.08, 0.52, 0.60], rot_deg = "" } },"#,
+        r#"{ name = "at_the_goal", size_m = [0.12, 0.12, 0.12], pose = { xyz_m = [0.093, 0.423, 0.293], rot_deg = "" } },"#,
+    );
+    assert!(at_goal.contains("at_the_goal"));
+    let scenario = scenario_variant(
+        "conrod.toml",
+        &[("[model.mpc]\n", &format!("{at_goal}[model.mpc]\n"))],
+        &scratch("cl-goal-blocked-cfg"),
+        "conrod_goal_blocked.toml",
+    );
+    let pipeline = config("pipeline-planned.toml");
+    let run = run_experiment(
+        "cl-goal-blocked",
+        &scenario,
+        &["--pipeline", pipeline.to_str().expect("utf8")],
+    );
+    let s = &run.summary;
+    assert!(!run.success && !s.converged, "{}", s.converged_reason);
+    assert!(
+        s.converged_reason.contains("goal in collision"),
+        "{}",
+        s.converged_reason
+    );
+    assert_eq!(s.plans_followed, 0);
+    let record = Record::open(&run.dir.join(common::record::RECORD_FILE)).expect("record");
+    let states: Vec<_> = record.joint_states().map(|(_, js)| js.q_rad).collect();
+    let (first, last) = (
+        states.first().expect("states"),
+        states.last().expect("states"),
+    );
+    let moved = (0..6)
+        .map(|j| (last[j] - first[j]).abs())
+        .fold(0.0, f64::max);
+    assert!(moved < 1e-3, "the arm moved {moved} rad");
+}

@@ -113,21 +113,36 @@ fn plan(
     response.q_goal_rad = q_goal;
 
     let dvc;
-    let mut extra = Vec::new();
-    let visibility = if keep_visible {
+    let path = if keep_visible {
         dvc = model
             .side
             .visibility_check(&b_t_o, &model.roi, DVC_NEAR_M)
             .map_err(|e| bad(format!("visibility check: {e}")))?;
-        extra = seeing_configurations(model, &dvc, &b_t_o, &q_start, &q_goal, request.header.seq);
-        VisibilityRequirement::KeepInView(&dvc)
+        let visibility = VisibilityRequirement::KeepInView(&dvc);
+        // The roadmap alone first (cheap); its vertices rarely see the
+        // object, so on no path the query is repeated with view samples.
+        match model.roadmap.query(&q_start, &q_goal, &visibility) {
+            Err(QueryError::NoPath { .. }) => {
+                let extra = seeing_configurations(
+                    model,
+                    &dvc,
+                    &b_t_o,
+                    &q_start,
+                    &q_goal,
+                    request.header.seq,
+                );
+                model
+                    .roadmap
+                    .query_with(&q_start, &q_goal, &visibility, &extra)
+            }
+            other => other,
+        }
     } else {
-        VisibilityRequirement::Ignore
-    };
-    let path = model
-        .roadmap
-        .query_with(&q_start, &q_goal, &visibility, &extra)
-        .map_err(|e| refuse_query(&e))?;
+        model
+            .roadmap
+            .query(&q_start, &q_goal, &VisibilityRequirement::Ignore)
+    }
+    .map_err(|e| refuse_query(&e))?;
     if path.waypoints_rad.len() > MAX_PATH_WAYPOINTS {
         return Err((
             plan_status::NO_PATH,
