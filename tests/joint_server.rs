@@ -8,7 +8,7 @@ use std::time::Duration;
 use cavs_tests::{Proc, config, scratch, unique_ns};
 use common::bus::{Bus, Subscriber};
 use common::config::Scenario;
-use common::msg::{JointCommand, JointState, Joints, joint_status, rejection};
+use common::msg::{JointCommand, JointState, Joints, Status, joint_status, rejection};
 use common::timing::now_ns;
 
 const TIMEOUT: Duration = Duration::from_secs(60);
@@ -125,7 +125,9 @@ fn jog_reaches_targets_and_bad_commands_are_rejected_without_moving_the_arm() {
     );
 
     // A NaN command and an out-of-limit command: rejected, flagged, and the
-    // reference stays where it was.
+    // reference stays where it was. This publisher is a new commander: it
+    // may command once jog's hold (the command age limit) has passed.
+    std::thread::sleep(Duration::from_millis(600));
     let commands = bus.publisher::<JointCommand>().expect("publisher");
     let before = record(&states, Duration::from_secs(2), |_| true)
         .pop()
@@ -243,4 +245,96 @@ fn killing_the_command_source_brakes_the_arm_to_rest_within_limits() {
         last.q_ref_rad[0] < far[0],
         "the arm went on to the target instead of braking"
     );
+}
+
+/// One commander: while jog drives the arm, a second publisher's valid
+/// command is refused with FOREIGN_SOURCE and the motion goes on; once jog
+/// has stopped and its hold has passed, the second publisher takes over.
+#[test]
+fn a_second_publisher_is_refused_while_the_first_commands() {
+    let ns = unique_ns("one");
+    let dir = scratch("one");
+    let scenario = Scenario::load(&config("conrod.toml")).expect("conrod");
+    let (_server, bus, states) = start_joint_server(&ns, &dir);
+    let q0 = scenario.robot.q_start_rad;
+    let mut far = q0;
+    far[0] += 0.3;
+    let to = far.map(|q| q.to_string()).join(",");
+    let scenario_path = config("conrod.toml");
+    let mut jog = Proc::spawn(
+        "jog",
+        &[
+            "--ns",
+            &ns,
+            "--scenario",
+            scenario_path.to_str().expect("utf8"),
+            &format!("--to={to}"),
+            "--duration-s",
+            "4",
+        ],
+        &dir,
+    );
+    let moving = record(&states, TIMEOUT, |s| s.qd_ref_rad_s[0] > 0.02);
+    let now = *moving.last().expect("state");
+    let intruder = bus.publisher::<JointCommand>().expect("publisher");
+    let joint_status_reports = bus
+        .subscriber_instance::<Status>("joint-server")
+        .expect("status subscriber");
+    // Valid on its own: stop where the reference is heading, at rest.
+    let stop = JointCommand {
+        q_target_rad: std::array::from_fn(|j| now.q_ref_rad[j] + 0.5 * now.qd_ref_rad_s[j]),
+        duration_s: 1.0,
+        ..Default::default()
+    };
+    let seq = intruder.publish(&stop, 0).expect("publish");
+    // Refused, and reported on the joint server's status, not as a
+    // rejection of jog's commands (jog would stop on that).
+    let deadline = now_ns() + 3_000_000_000;
+    let reported = loop {
+        let line = joint_status_reports
+            .latest()
+            .expect("status")
+            .map(|st| common::msg::read_text(&st.last_error).to_string())
+            .filter(|l| l.contains("foreign_source"));
+        if let Some(line) = line {
+            break line;
+        }
+        assert!(now_ns() < deadline, "no FOREIGN_SOURCE report");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(
+        reported.contains(&format!("code {}", rejection::FOREIGN_SOURCE)),
+        "{reported}"
+    );
+    let during = record(&states, Duration::from_secs(1), |s| {
+        s.header.seq > now.header.seq + 500
+    });
+    assert!(during.iter().all(|s| s.last_command_seq != seq));
+    assert!(
+        during
+            .iter()
+            .all(|s| s.commands_rejected == now.commands_rejected)
+    );
+    let exit = jog.wait(TIMEOUT);
+    assert!(exit.success(), "jog was disturbed:\n{}", jog.log_text());
+    let reached = record(&states, Duration::from_secs(2), |_| true);
+    let at = reached.last().expect("state");
+    assert!(
+        max_abs_diff(&at.q_ref_rad, &far) < 1e-6,
+        "jog's target not reached"
+    );
+
+    // Jog is gone; after its hold the next publisher is the commander.
+    std::thread::sleep(Duration::from_millis(600));
+    let hold = JointCommand {
+        q_target_rad: at.q_ref_rad,
+        duration_s: 0.5,
+        ..Default::default()
+    };
+    let seq = intruder.publish(&hold, 0).expect("publish");
+    let taken = record(&states, Duration::from_secs(2), |s| {
+        s.last_command_seq == seq
+    });
+    let last = taken.last().expect("state");
+    assert!(last.commands_accepted > at.commands_accepted);
 }

@@ -122,6 +122,8 @@ pub mod rejection {
     pub const STALE: u32 = 8;
     /// The segment would end moving toward a limit too fast to brake before it.
     pub const CANNOT_STOP: u32 = 9;
+    /// Another publisher commands the arm (one commander at a time).
+    pub const FOREIGN_SOURCE: u32 = 10;
 
     /// Stable snake-case key of a rejection code (summary and campaign files).
     pub fn key(code: u32) -> &'static str {
@@ -136,6 +138,7 @@ pub mod rejection {
             ACCELERATION_INFEASIBLE => "acceleration_infeasible",
             STALE => "stale",
             CANNOT_STOP => "cannot_stop",
+            FOREIGN_SOURCE => "foreign_source",
             _ => "unknown",
         }
     }
@@ -153,6 +156,7 @@ pub mod rejection {
             ACCELERATION_INFEASIBLE => "segment exceeds the acceleration limits",
             STALE => "stale command",
             CANNOT_STOP => "segment ends too fast to brake before a joint limit",
+            FOREIGN_SOURCE => "another publisher commands the arm",
             _ => "unknown",
         }
     }

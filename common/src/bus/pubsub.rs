@@ -183,6 +183,20 @@ impl<M: Message> Subscriber<M> {
         Ok(n)
     }
 
+    /// [`Self::drain`] with each sample's publisher (its iceoryx2 publisher
+    /// id): for a consumer that must tell producers apart.
+    pub fn drain_with_source(&self, mut f: impl FnMut(u128, &M)) -> Result<usize, BusError> {
+        self.listener
+            .try_wait(|_| {})
+            .map_err(|e| BusError::service(&self.service, e))?;
+        let mut n = 0;
+        while let Some(sample) = self.receive()? {
+            f(sample.header().publisher_id().value(), sample.payload());
+            n += 1;
+        }
+        Ok(n)
+    }
+
     /// Drains the buffer and returns a copy of the newest sample, if any.
     pub fn latest(&self) -> Result<Option<M>, BusError>
     where

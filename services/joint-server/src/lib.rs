@@ -5,6 +5,7 @@
 //! - [`safety`]: limits and command validation;
 //! - [`rejection`]: the reasons a command is refused;
 //! - [`braking`]: the minimum-jerk stop law and its duration search;
+//! - [`commander`]: one publisher commands the arm at a time;
 //! - [`interpolator`]: the reference state machine the loop steps every
 //!   cycle (hold, segment, coast, brake, watchdog);
 //!
@@ -13,6 +14,7 @@
 //! `sim::plant`.
 
 pub mod braking;
+pub mod commander;
 pub mod interpolator;
 pub mod rejection;
 pub mod safety;

@@ -12,6 +12,7 @@ use common::config::Scenario;
 use common::msg::{JointCommand, JointState, Pose, SimTruth, joint_status, process_state};
 use common::robot::ArmModel;
 use common::timing::{now_ns, sleep_until_ns, try_enable_realtime};
+use joint_server::commander::Commander;
 use joint_server::{Interpolator, Limits, State};
 use sim::clearance::TrueClearance;
 use sim::plant::{DriveParams, PidGains, Plant};
@@ -152,6 +153,9 @@ fn main() {
     let mut overruns: u64 = 0;
     let mut stopping_since: Option<u64> = None;
     let mut last_command_seq = 0;
+    let js = &scenario.joint_server;
+    let mut commander = Commander::new(js.command_max_age_s, js.watchdog_segments);
+    let mut foreign_rejected = 0_u64;
     // When the command `last_command_seq` was taken from the bus, ns.
     let mut last_command_received_ns = 0_u64;
     loop {
@@ -179,8 +183,25 @@ fn main() {
         let now = deadline;
 
         let mut rejected_now = false;
-        let drained = commands.drain(|c| {
+        let mut foreign_line: Option<String> = None;
+        let drained = commands.drain_with_source(|source, c| {
             if stopping_since.is_some() {
+                return;
+            }
+            // The JointState counters describe the commander's own commands:
+            // a foreign one must not read as the commander's rejection.
+            if let Err(r) = commander.admit(source, now) {
+                foreign_rejected += 1;
+                foreign_line = Some(format!(
+                    "{r} (code {}, foreign_source; {foreign_rejected} so far)",
+                    r.code()
+                ));
+                if foreign_rejected.is_power_of_two() {
+                    tracing::warn!(
+                        seq = c.header.seq,
+                        "command {r} ({foreign_rejected} so far)"
+                    );
+                }
                 return;
             }
             match interpolator.accept(
@@ -191,6 +212,7 @@ fn main() {
                 c.duration_s,
             ) {
                 Ok(()) => {
+                    commander.accepted(source, now, c.duration_s);
                     last_command_seq = c.header.seq;
                     last_command_received_ns = now_ns();
                 }
@@ -202,6 +224,9 @@ fn main() {
         });
         if let Err(e) = drained {
             status.record_error(&e.to_string());
+        }
+        if let Some(line) = foreign_line {
+            status.record_error(&line);
         }
         if shutdown_requested() && stopping_since.is_none() {
             tracing::info!("shutdown requested: braking the arm to rest");

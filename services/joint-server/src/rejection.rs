@@ -62,10 +62,13 @@ pub enum Rejection {
     },
     /// The command's stamp is `age_s` old (negative: in the future).
     Stale { age_s: f64, max_age_s: f64 },
+    /// Another publisher commands the arm; it is released after
+    /// `released_in_s` more without its commands (`commander`).
+    ForeignSource { released_in_s: f64 },
 }
 
 impl Rejection {
-    /// Numeric code, matching `common::msg::rejection` (1..9).
+    /// Numeric code, matching `common::msg::rejection` (1..10).
     pub fn code(&self) -> u32 {
         match self {
             Self::NotFinite { .. } => 1,
@@ -77,6 +80,7 @@ impl Rejection {
             Self::AccelerationInfeasible { .. } => 7,
             Self::Stale { .. } => 8,
             Self::CannotStop { .. } => 9,
+            Self::ForeignSource { .. } => 10,
         }
     }
 
@@ -178,6 +182,11 @@ impl fmt::Display for Rejection {
             Self::Stale { age_s, max_age_s } => write!(
                 f,
                 "rejected: command is {age_s:.6} s old, maximum age {max_age_s} s"
+            ),
+            Self::ForeignSource { released_in_s } => write!(
+                f,
+                "rejected: another publisher commands the arm (one commander at a time); it is \
+                 released after {released_in_s:.3} s more without its commands"
             ),
         }
     }
