@@ -170,3 +170,102 @@ fn teach_step_tracks_the_reference_and_accepts_a_user_image() {
         ReferenceFeatures::load(&dir2.join("reference_features.toml"), 10).expect("features");
     assert_eq!(again.features, reference.features);
 }
+
+/// A pipeline of the joint server, jog as the driver, and one service that
+/// runs `script` (a shell command line) with the given restart keys.
+fn restart_pipeline(dir: &std::path::Path, script: &str, restart_keys: &str) -> std::path::PathBuf {
+    let text = format!(
+        r#"[run]
+timeout_s = 120.0
+ready_timeout_s = 30.0
+stop_grace_s = 2.0
+
+[[process]]
+name = "joint-server"
+binary = "joint-server"
+args = ["--ns", "{{ns}}", "--scenario", "{{scenario}}"]
+role = "service"
+wait_ready = true
+stop_stage = 1
+restart = "never"
+
+[[process]]
+name = "flaky"
+binary = "/bin/sh"
+args = ["-c", "{script}"]
+role = "service"
+{restart_keys}
+
+[[process]]
+name = "jog"
+binary = "jog"
+args = ["--ns", "{{ns}}", "--scenario", "{{scenario}}"]
+role = "driver"
+"#
+    );
+    let path = dir.join("restart-pipeline.toml");
+    std::fs::write(&path, text).expect("pipeline");
+    path
+}
+
+fn launch(
+    pipeline: &std::path::Path,
+    runs: &std::path::Path,
+) -> (std::process::ExitStatus, String) {
+    let (status, out, err) = run_to_end(
+        "launcher",
+        &[
+            "--scenario",
+            config("conrod.toml").to_str().expect("utf8"),
+            "--pipeline",
+            pipeline.to_str().expect("utf8"),
+            "--runs-dir",
+            runs.to_str().expect("utf8"),
+        ],
+        Duration::from_secs(120),
+    );
+    (status, format!("{out}\n{err}"))
+}
+
+#[test]
+fn a_failed_service_is_restarted_and_the_run_carries_on() {
+    let runs = scratch("runs-restart");
+    // Fails once, then runs until the launcher stops it.
+    let script = "test -e {run_dir}/once || { touch {run_dir}/once; exit 3; }; exec sleep 600";
+    let pipeline = restart_pipeline(&runs, script, "restart_backoff_s = 0.2");
+    let (status, out) = launch(&pipeline, &runs);
+    assert!(status.success(), "{out}");
+    assert!(
+        out.contains("process `flaky` exited") && out.contains("restart 1 of 3"),
+        "{out}"
+    );
+    assert!(out.contains("restarted 1x"), "{out}");
+    assert!(out.contains("run completed"), "{out}");
+}
+
+#[test]
+fn a_service_that_keeps_failing_fails_the_run_when_its_restarts_run_out() {
+    let runs = scratch("runs-restart-out");
+    let pipeline = restart_pipeline(
+        &runs,
+        "exit 4",
+        "restart = \"on-failure\"\nmax_restarts = 2\nrestart_backoff_s = 0.1",
+    );
+    let (status, out) = launch(&pipeline, &runs);
+    assert_eq!(status.code(), Some(1), "{out}");
+    assert!(out.contains("restart 2 of 2"), "{out}");
+    assert!(
+        out.contains("`flaky` failed again after 2 restart(s)"),
+        "{out}"
+    );
+    assert!(out.contains("restarted 2x"), "{out}");
+}
+
+#[test]
+fn an_unknown_restart_policy_is_refused_naming_the_key() {
+    let runs = scratch("runs-restart-bad");
+    let pipeline = restart_pipeline(&runs, "exit 0", "restart = \"always\"");
+    let (status, out) = launch(&pipeline, &runs);
+    assert_eq!(status.code(), Some(2), "{out}");
+    assert!(out.contains("restart") && out.contains("always"), "{out}");
+}

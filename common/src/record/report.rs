@@ -147,6 +147,24 @@ impl RunSummary {
             ),
             ("commands rejected", rejected(&self.commands_rejected)),
             (
+                "process restarts",
+                match self
+                    .process_restarts
+                    .iter()
+                    .filter(|(_, n)| **n > 0)
+                    .count()
+                {
+                    0 => "none".to_string(),
+                    _ => self
+                        .process_restarts
+                        .iter()
+                        .filter(|(_, n)| **n > 0)
+                        .map(|(p, n)| format!("{p} {n}"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                },
+            ),
+            (
                 "pipeline (image -> cmd)",
                 stats(self.pipeline_latency_ms, "ms"),
             ),

@@ -109,6 +109,10 @@ pub struct RunSummary {
     /// Their segments' total duration, s (`None` without a plan).
     #[serde(default)]
     pub planned_motion_s: Option<f64>,
+    /// Restarts per process by the launcher's restart policy (filled by the
+    /// launcher; empty when summarised from the record alone).
+    #[serde(default)]
+    pub process_restarts: BTreeMap<String, u32>,
     /// Valid-to-invalid transitions of tracked features.
     pub features_lost_by_tracker: u64,
     /// Controller solve time per step (`ControlStatus::solve_ns`), ms.
@@ -194,6 +198,7 @@ pub fn summarize(
         max_velocity_limit_joint: velocity_ratio.map(|(_, j)| j as u32 + 1),
         limits_respected,
         plans_followed: record.planned_paths().count() as u64,
+        process_restarts: BTreeMap::new(),
         planned_motion_s: planned_motion_s(record),
         fov_exits: fov_exits(
             record,

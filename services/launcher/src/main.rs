@@ -277,14 +277,22 @@ fn main() {
         } else {
             ""
         };
+        let restarted = match r.restarts {
+            0 => String::new(),
+            n => format!(", restarted {n}x"),
+        };
         println!(
-            "  {:<14} {exit}{how}, {:.1} s, log {}",
+            "  {:<14} {exit}{how}{restarted}, {:.1} s, log {}",
             r.spec.name,
             r.started.elapsed().as_secs_f64(),
             r.log.display()
         );
     }
-    summarize(&run_dir);
+    let restarts: std::collections::BTreeMap<String, u32> = running
+        .iter()
+        .map(|r| (r.spec.name.clone(), r.restarts))
+        .collect();
+    summarize(&run_dir, restarts);
     report(&bin_dir, &run_dir);
     let code = match &outcome {
         Outcome::Completed => {
@@ -415,13 +423,14 @@ fn report(bin_dir: &Path, run_dir: &Path) {
 
 /// Writes `summary.json` from the run's record and prints it; a run without
 /// a recorder has no summary (said so, not an error).
-fn summarize(run_dir: &Path) {
+fn summarize(run_dir: &Path, restarts: std::collections::BTreeMap<String, u32>) {
     if !run_dir.join(common::record::RECORD_FILE).is_file() {
         println!("no record in this run (no recorder process): no summary");
         return;
     }
     match common::record::summarize_run_dir(run_dir) {
-        Ok(summary) => {
+        Ok(mut summary) => {
+            summary.process_restarts = restarts;
             println!("{}", summary.to_text());
             match common::record::write_summary_json(run_dir, &summary) {
                 Ok(path) => println!("summary: {}", path.display()),

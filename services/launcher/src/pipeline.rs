@@ -90,6 +90,55 @@ pub struct ProcessSpec {
     /// braking.
     #[serde(default)]
     pub stop_stage: u32,
+    /// What the launcher does when the process exits with an error (or a
+    /// service exits at all): default `on-failure` for services, `never`
+    /// for drivers.
+    #[serde(default)]
+    pub restart: Option<RestartPolicy>,
+    /// Restarts allowed in one run before its failure fails the run (default 3).
+    #[serde(default)]
+    pub max_restarts: Option<u32>,
+    /// Wait before each restart, s (default 0.5).
+    #[serde(default)]
+    pub restart_backoff_s: Option<f64>,
+}
+
+/// `restart` of a `[[process]]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// Its failure fails the run.
+    Never,
+    /// Started again (after the backoff) until `max_restarts` is spent.
+    OnFailure,
+}
+
+/// Default [`ProcessSpec::max_restarts`].
+pub const DEFAULT_MAX_RESTARTS: u32 = 3;
+/// Default [`ProcessSpec::restart_backoff_s`], s.
+pub const DEFAULT_RESTART_BACKOFF_S: f64 = 0.5;
+
+impl ProcessSpec {
+    /// The policy in force: the file's, or the role's default.
+    pub fn restart_policy(&self) -> RestartPolicy {
+        self.restart.unwrap_or(match self.role {
+            Role::Service => RestartPolicy::OnFailure,
+            Role::Driver => RestartPolicy::Never,
+        })
+    }
+
+    pub fn max_restarts(&self) -> u32 {
+        match self.restart_policy() {
+            RestartPolicy::Never => 0,
+            RestartPolicy::OnFailure => self.max_restarts.unwrap_or(DEFAULT_MAX_RESTARTS),
+        }
+    }
+
+    pub fn restart_backoff(&self) -> std::time::Duration {
+        std::time::Duration::from_secs_f64(
+            self.restart_backoff_s.unwrap_or(DEFAULT_RESTART_BACKOFF_S),
+        )
+    }
 }
 
 /// What the substitutions of [`ProcessSpec::args`] refer to.
@@ -143,6 +192,15 @@ impl Pipeline {
                     file,
                     &format!("process[{i}].name"),
                     format!("`{}` is invalid, expected [A-Za-z0-9_-]+", p.name),
+                ));
+            }
+            if let Some(b) = p.restart_backoff_s
+                && !(b.is_finite() && (0.0..=60.0).contains(&b))
+            {
+                return Err(ConfigError::new(
+                    file,
+                    &format!("process[{i}].restart_backoff_s"),
+                    format!("{b} is out of range, expected 0 to 60 s"),
                 ));
             }
             if seen.insert(p.name.clone(), i).is_some() {
@@ -266,6 +324,25 @@ mod tests {
             stage("recorder") > stage("joint-server"),
             "the recorder records the braking"
         );
+    }
+
+    #[test]
+    fn restart_policies_default_by_role_and_spare_the_arm_and_the_record() {
+        let p = pipeline();
+        let spec = |name: &str| {
+            p.processes
+                .iter()
+                .find(|p| p.name == name)
+                .unwrap_or_else(|| panic!("{name}"))
+        };
+        assert_eq!(spec("tracker").restart_policy(), RestartPolicy::OnFailure);
+        assert_eq!(spec("tracker").max_restarts(), DEFAULT_MAX_RESTARTS);
+        assert_eq!(spec("mpc").restart_policy(), RestartPolicy::Never);
+        assert_eq!(spec("mpc").max_restarts(), 0);
+        // Until they resume where they left off, a restart would be unsafe
+        // (the joint server) or lose the record (the recorder).
+        assert_eq!(spec("joint-server").restart_policy(), RestartPolicy::Never);
+        assert_eq!(spec("recorder").restart_policy(), RestartPolicy::Never);
     }
 
     #[test]

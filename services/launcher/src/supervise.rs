@@ -20,6 +20,10 @@ pub struct Running {
     pub started: Instant,
     pub exit: Option<ExitStatus>,
     pub stopped_by_us: bool,
+    /// Times the process was started again after failing.
+    pub restarts: u32,
+    /// A restart is due at this instant (the process has exited).
+    pub restart_at: Option<Instant>,
 }
 
 /// Why a run ended.
@@ -52,7 +56,12 @@ pub fn spawn_logged(
             exe.display()
         ));
     }
-    let out = File::create(log).map_err(|e| format!("cannot create {}: {e}", log.display()))?;
+    // A restarted process appends to the log of its earlier lives.
+    let out = File::options()
+        .create(true)
+        .append(true)
+        .open(log)
+        .map_err(|e| format!("cannot create {}: {e}", log.display()))?;
     let err = out
         .try_clone()
         .map_err(|e| format!("cannot share {}: {e}", log.display()))?;
@@ -107,7 +116,18 @@ fn spawn(spec: &ProcessSpec, ctx: &RunContext, bin_dir: &Path) -> Result<Running
         started: Instant::now(),
         exit: None,
         stopped_by_us: false,
+        restarts: 0,
+        restart_at: None,
     })
+}
+
+/// Starts `r` again in place (its log continues), counting the restart.
+fn restart(r: &mut Running, ctx: &RunContext, bin_dir: &Path) -> Result<(), String> {
+    let restarts = r.restarts + 1;
+    let fresh = spawn(&r.spec, ctx, bin_dir)?;
+    *r = Running { restarts, ..fresh };
+    tracing::warn!(process = %r.spec.name, "restarted ({restarts} of {})", r.spec.max_restarts());
+    Ok(())
 }
 
 /// Waits for the first heartbeat of `running` on `{ns}/status/<name>`.
@@ -177,11 +197,42 @@ pub fn run(
     }
     let deadline = Instant::now() + Duration::from_secs_f64(settings.timeout_s);
     loop {
-        for r in running.iter_mut().filter(|r| r.exit.is_none()) {
+        for r in running.iter_mut() {
+            if r.restart_at.is_some_and(|t| Instant::now() >= t)
+                && let Err(e) = restart(r, ctx, bin_dir)
+            {
+                eprintln!("launcher: {e}");
+                let name = r.spec.name.clone();
+                return (Outcome::Failed { name, code: None }, running);
+            }
+        }
+        for r in running
+            .iter_mut()
+            .filter(|r| r.exit.is_none() && r.restart_at.is_none())
+        {
             if let Ok(Some(exit)) = r.child.try_wait() {
                 r.exit = Some(exit);
                 tracing::info!(process = %r.spec.name, "exited: {exit}");
-                if r.spec.role == Role::Service || !exit.success() {
+                let failed = r.spec.role == Role::Service || !exit.success();
+                if failed && r.restarts < r.spec.max_restarts() {
+                    let backoff = r.spec.restart_backoff();
+                    eprintln!(
+                        "launcher: process `{}` exited ({exit}); restart {} of {} in {:.1} s",
+                        r.spec.name,
+                        r.restarts + 1,
+                        r.spec.max_restarts(),
+                        backoff.as_secs_f64()
+                    );
+                    r.restart_at = Some(Instant::now() + backoff);
+                    continue;
+                }
+                if failed {
+                    if r.restarts > 0 {
+                        eprintln!(
+                            "launcher: process `{}` failed again after {} restart(s): the run fails",
+                            r.spec.name, r.restarts
+                        );
+                    }
                     return (
                         Outcome::Failed {
                             name: r.spec.name.clone(),
