@@ -55,6 +55,8 @@ pub struct Stop {
     pub reason: String,
     /// The last measured RMS feature error, px (NaN if unknown).
     pub rms_px: f64,
+    /// A missing service, not a verdict: the arm may wait at rest for it.
+    pub retryable: bool,
 }
 
 impl Stop {
@@ -63,6 +65,7 @@ impl Stop {
             state,
             reason: reason.into(),
             rms_px: f64::NAN,
+            retryable: false,
         }
     }
 
@@ -172,11 +175,15 @@ pub fn plan(
     }
 }
 
-fn collision_stop(e: &BusError) -> Stop {
-    Stop::new(
-        control_state::STOPPED_COLLISION,
-        format!("collision service: {e}"),
-    )
+/// The collision service did not answer: it may be restarting.
+pub fn collision_stop(e: &BusError) -> Stop {
+    Stop {
+        retryable: true,
+        ..Stop::new(
+            control_state::STOPPED_COLLISION,
+            format!("collision service: {e}"),
+        )
+    }
 }
 
 pub fn step_stop(e: MpcError) -> Stop {

@@ -11,6 +11,7 @@
 
 mod checked;
 mod follow;
+mod hold;
 mod report;
 mod run;
 
@@ -60,6 +61,11 @@ struct Args {
     /// progress for this long is blocked, and a plan is asked for, s.
     #[arg(long, default_value_t = 3.0)]
     blocked_timeout_s: f64,
+    /// With an input missing (features past `model.mpc.vision_timeout_s`,
+    /// or no collision answer) the arm is held at rest this long for it to
+    /// return (a restarted service) before the controller stops for good, s.
+    #[arg(long, default_value_t = 10.0)]
+    input_wait_s: f64,
     /// How long to wait for the planner's answer (it builds its roadmap first), s.
     #[arg(long, default_value_t = 30.0)]
     plan_timeout_s: f64,
@@ -101,6 +107,7 @@ fn main() {
     }
     for (flag, v) in [
         ("--blocked-timeout-s", args.blocked_timeout_s),
+        ("--input-wait-s", args.input_wait_s),
         ("--plan-timeout-s", args.plan_timeout_s),
         ("--plan-k-sigma", args.plan_k_sigma),
     ] {
@@ -183,6 +190,7 @@ fn main() {
         limits: common::trajectory::CommandLimits::of_robot(&scenario.robot),
         planning,
         blocked_window_s: args.blocked_timeout_s,
+        input_wait_s: args.input_wait_s,
     };
     let code = run::run(controller, &settings).unwrap_or_else(|e| fail(&e));
     std::process::exit(code);

@@ -4,8 +4,9 @@
 
 use std::time::Duration;
 
-use crate::checked::{Stop, ask_first_step_box, plan};
+use crate::checked::{Stop, ask_first_step_box, collision_stop, plan};
 use crate::follow::{PlanMode, PlanSettings, Planning};
+use crate::hold::{HoldStep, InputHold};
 use crate::report::{fill_status, halt, stop};
 use common::bus::{
     Bus, BusError, Client, CollisionCheck, PlanCheck, Publisher, SHUTDOWN_POLL,
@@ -47,6 +48,8 @@ pub struct Settings {
     /// plan is asked for, s.
     pub planning: PlanSettings,
     pub blocked_window_s: f64,
+    /// How long the arm waits at rest for a missing input, s.
+    pub input_wait_s: f64,
 }
 
 pub struct Ports {
@@ -74,6 +77,54 @@ impl Drop for CollisionTally {
                 self.steps,
                 self.steps - self.by_box
             );
+        }
+    }
+}
+
+/// An input is missing: the arm is stopped the first time (the run goes on,
+/// state `WAITING` with the reason), and once the wait has passed the
+/// controller stops for good: `Some(exit code)`.
+fn hold_or_stop(
+    ports: &Ports,
+    s: &Settings,
+    hold: &mut InputHold,
+    joint: Option<&JointState>,
+    step: u64,
+    why: Stop,
+) -> Option<i32> {
+    match hold.missing(now_ns()) {
+        HoldStep::Started => {
+            tracing::warn!(
+                "{}: holding the arm at rest for up to {:.1} s",
+                why.reason,
+                s.input_wait_s
+            );
+            if let Some(js) = joint {
+                halt(ports, &s.limits, js, s.config.dt_s);
+            }
+            let _ = ports.control.publish_with(0, |c| {
+                *c = ControlStatus {
+                    header: c.header,
+                    step,
+                    state: control_state::WAITING,
+                    ..ControlStatus::default()
+                };
+                common::msg::write_text(&mut c.reason, &format!("holding: {}", why.reason));
+            });
+            None
+        }
+        HoldStep::Holding => None,
+        HoldStep::Expired { waited_s } => {
+            let reason = format!("{}; held {waited_s:.1} s at rest for it", why.reason);
+            let dt_s = s.config.dt_s;
+            Some(stop(
+                ports,
+                &s.limits,
+                joint,
+                dt_s,
+                step,
+                Stop { reason, ..why },
+            ))
         }
     }
 }
@@ -160,6 +211,8 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
     let mut rejected_seen = 0_u64;
     let mut step_k = 0_u64;
     let mut tally = CollisionTally::default();
+    let mut vision_hold = InputHold::new(s.input_wait_s);
+    let mut dcc_hold = InputHold::new(s.input_wait_s);
     while !shutdown_requested() {
         let _ = status.tick();
         ports
@@ -202,18 +255,20 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
                     (now - since) as f64 * 1e-9,
                     limit_ns as f64 * 1e-9
                 );
-                return Ok(stop(
-                    &ports,
-                    &s.limits,
-                    joint.as_ref(),
-                    dt_s,
-                    step_k,
-                    Stop::new(control_state::STOPPED_VISION_LOST, why),
-                ));
+                let why = Stop::new(control_state::STOPPED_VISION_LOST, why);
+                if let Some(code) =
+                    hold_or_stop(&ports, s, &mut vision_hold, joint.as_ref(), step_k, why)
+                {
+                    return Ok(code);
+                }
+                last_step_ns = None;
             }
             continue;
         };
         last_features_ns = Some(now);
+        if let Some(held_s) = vision_hold.resumed(now) {
+            tracing::info!("features back after {held_s:.1} s at rest: resuming");
+        }
         let Some(js) =
             joint.filter(|js| now.saturating_sub(js.header.stamp_ns) < JOINT_STATE_STALE_NS)
         else {
@@ -266,11 +321,14 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
                 match asked {
                     Ok(pending) => Some((client, Some(pending))),
                     Err(e) => {
-                        let why = Stop::new(
-                            control_state::STOPPED_COLLISION,
-                            format!("collision service: {e}"),
-                        );
-                        return Ok(stop(&ports, &s.limits, Some(&js), dt_s, step_k, why));
+                        let why = collision_stop(&e);
+                        if let Some(code) =
+                            hold_or_stop(&ports, s, &mut dcc_hold, Some(&js), step_k, why)
+                        {
+                            return Ok(code);
+                        }
+                        last_step_ns = None;
+                        continue;
                     }
                 }
             }
@@ -283,7 +341,21 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
         }
         let solve_ns = now_ns() - now;
         let planned = match outcome {
-            Ok(p) => p,
+            Ok(p) => {
+                if let Some(held_s) = dcc_hold.resumed(now) {
+                    tracing::info!(
+                        "the collision service answers again after {held_s:.1} s: resuming"
+                    );
+                }
+                p
+            }
+            Err(why) if why.retryable => {
+                if let Some(code) = hold_or_stop(&ports, s, &mut dcc_hold, Some(&js), step_k, why) {
+                    return Ok(code);
+                }
+                last_step_ns = None;
+                continue;
+            }
             Err(why) => {
                 let rms = mpc::rms_px(measured_px, &s.desired_px).unwrap_or(f64::NAN);
                 return Ok(stop(
