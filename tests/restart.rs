@@ -1,5 +1,6 @@
 //! Restart and resume with real processes: in a conrod run, each of the
-//! camera, tracker, observer and collision service is SIGKILLed mid-approach;
+//! camera, tracker, observer, recorder and collision service is SIGKILLed
+//! mid-approach;
 //! the launcher restarts it (restart policy `on-failure`), the controller
 //! holds the arm at rest while its input is missing and resumes when it
 //! returns, and the run converges without collision or limit violation.
@@ -118,7 +119,20 @@ fn kill_mid_approach_and_converge(service: &str) {
         summary["process_restarts"][service], 1,
         "{service}: {summary}"
     );
-    if service == "observer" {
+    if service == "recorder" {
+        // The record holds the frames of both lives, and the messages sent
+        // while no recorder ran show as sequence gaps.
+        let log = std::fs::read_to_string(dir.join("recorder.log")).expect("recorder.log");
+        assert!(log.contains("continuing the record"), "{log}");
+        let missing = summary["sequence_gap_totals"]["missing"]
+            .as_u64()
+            .expect("gaps");
+        assert!(missing > 0, "no gap counted: {summary}");
+        let states = summary["message_counts"]["robot/joint_state"]
+            .as_u64()
+            .expect("count");
+        assert!(states > 3000, "{states} joint states kept");
+    } else if service == "observer" {
         // The controller keeps its last pose; the new observer starts over by PnP.
         let log = std::fs::read_to_string(dir.join("observer.log")).expect("observer.log");
         assert!(log.matches("filter Initialised").count() >= 2, "{log}");
@@ -159,6 +173,11 @@ fn a_killed_tracker_is_restarted_and_the_run_converges() {
 #[test]
 fn a_killed_observer_is_restarted_and_the_run_converges() {
     one_at_a_time("observer");
+}
+
+#[test]
+fn a_killed_recorder_is_restarted_and_continues_its_record() {
+    one_at_a_time("recorder");
 }
 
 #[test]

@@ -91,6 +91,11 @@ impl<R: Read> RecordReader<R> {
         &self.header
     }
 
+    /// Byte offset just past the last complete frame read so far.
+    pub fn offset(&self) -> u64 {
+        self.offset
+    }
+
     /// True once the reader met a final frame cut short (and dropped it).
     pub fn truncated_tail(&self) -> bool {
         self.truncated_tail

@@ -306,3 +306,29 @@ fn the_header_layout_matches_the_documented_format() {
     assert!(record.frames.is_empty() && !record.truncated_tail);
     assert_eq!(record.duration_s(), 0.0);
 }
+
+#[test]
+fn a_resumed_record_drops_the_half_written_frame_and_continues() {
+    let dir = temp_dir("resume");
+    let written = frames();
+    let (path, _) = write_record(&dir, &written);
+    // The previous recorder died mid-frame: a length prefix and half a body.
+    let mut bytes = std::fs::read(&path).expect("read");
+    bytes.extend_from_slice(&100u32.to_le_bytes());
+    bytes.extend_from_slice(&[7u8; 40]);
+    std::fs::write(&path, &bytes).expect("write");
+    assert!(Record::open(&path).expect("readable").truncated_tail);
+
+    let (mut w, header) = RecordWriter::resume(&path).expect("resume");
+    assert_eq!(header.namespace, record_header().namespace);
+    assert_eq!(header.topics, record_header().topics);
+    assert_eq!(w.frames(), written.len() as u64);
+    for f in &written[..3] {
+        w.write(f).expect("write");
+    }
+    assert_eq!(w.finish().expect("finish"), written.len() as u64 + 3);
+    let back = Record::open(&path).expect("the continued record reads");
+    assert!(!back.truncated_tail);
+    assert_eq!(back.frames.len(), written.len() + 3);
+    assert_eq!(back.frames[written.len()].recv_ns, written[0].recv_ns);
+}

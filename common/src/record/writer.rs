@@ -47,6 +47,43 @@ impl RecordWriter {
         Ok(writer)
     }
 
+    /// Continues the record at `path` (a restarted recorder): reads its
+    /// header and frames, cuts off a final frame the previous writer left
+    /// half written, and appends from there. Returns the writer and the
+    /// record's header.
+    pub fn resume(path: &Path) -> Result<(RecordWriter, RecordHeader), RecordError> {
+        let mut reader = super::reader::RecordReader::open(path)?;
+        let mut frames = 0;
+        while reader.next_frame()?.is_some() {
+            frames += 1;
+        }
+        let end = reader.offset();
+        let header = reader.header().clone();
+        let io = |what: &'static str| {
+            move |source| RecordError::Io {
+                path: path.to_path_buf(),
+                what,
+                source,
+            }
+        };
+        let mut file = File::options()
+            .write(true)
+            .open(path)
+            .map_err(io("cannot open the record file to continue it"))?;
+        file.set_len(end)
+            .map_err(io("cannot cut the half-written final frame"))?;
+        std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(end))
+            .map_err(io("cannot seek to the end of the record"))?;
+        let writer = RecordWriter {
+            path: path.to_path_buf(),
+            out: BufWriter::with_capacity(1 << 16, file),
+            scratch: Vec::with_capacity(4096),
+            frames,
+            bytes: end,
+        };
+        Ok((writer, header))
+    }
+
     pub fn path(&self) -> &Path {
         &self.path
     }

@@ -327,7 +327,7 @@ mod tests {
     }
 
     #[test]
-    fn restart_policies_default_by_role_and_spare_the_arm_and_the_record() {
+    fn restart_policies_default_by_role_and_spare_the_arm() {
         let p = pipeline();
         let spec = |name: &str| {
             p.processes
@@ -339,10 +339,11 @@ mod tests {
         assert_eq!(spec("tracker").max_restarts(), DEFAULT_MAX_RESTARTS);
         assert_eq!(spec("mpc").restart_policy(), RestartPolicy::Never);
         assert_eq!(spec("mpc").max_restarts(), 0);
-        // Until they resume where they left off, a restart would be unsafe
-        // (the joint server) or lose the record (the recorder).
+        // Until it resumes from the arm's last state, a restarted joint
+        // server would start from the scenario's start pose.
         assert_eq!(spec("joint-server").restart_policy(), RestartPolicy::Never);
-        assert_eq!(spec("recorder").restart_policy(), RestartPolicy::Never);
+        // A restarted recorder continues its record.
+        assert_eq!(spec("recorder").restart_policy(), RestartPolicy::OnFailure);
     }
 
     #[test]

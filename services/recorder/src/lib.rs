@@ -97,6 +97,42 @@ impl Recording {
         })
     }
 
+    /// Continues the record at `path` (the launcher restarted the recorder):
+    /// refused unless it records `namespace` and the same topics, so an
+    /// unrelated record is never appended to. Returns the recording and the
+    /// frames it already held.
+    pub fn resume(
+        path: &Path,
+        namespace: &str,
+        topics: &[String],
+        now_ns: u64,
+    ) -> Result<(Self, u64), String> {
+        let (writer, header) =
+            common::record::RecordWriter::resume(path).map_err(|e| e.to_string())?;
+        if header.namespace != namespace || header.topics != topics {
+            return Err(format!(
+                "{} records namespace `{}` ({} topics), not `{namespace}` ({} topics): remove it or choose another --out",
+                path.display(),
+                header.namespace,
+                header.topics.len(),
+                topics.len()
+            ));
+        }
+        let mut seq = SeqTracker::new();
+        for t in &header.topics {
+            seq.expect_topic(t);
+        }
+        let frames = writer.frames();
+        Ok((
+            Recording {
+                writer,
+                seq,
+                last_flush_ns: now_ns,
+            },
+            frames,
+        ))
+    }
+
     /// Appends one received message; returns its sequence irregularity, if any.
     pub fn record(
         &mut self,

@@ -90,7 +90,19 @@ fn main() {
         concat!("recorder ", env!("CARGO_PKG_VERSION")),
         recorded_topics(&args.status_of),
     );
-    let mut rec = Recording::create(&args.out, &header, now_ns()).unwrap_or_else(|e| fail(&e));
+    // A record of this namespace already there: the launcher restarted us.
+    let mut rec = if args.out.is_file() {
+        let (rec, frames) =
+            Recording::resume(&args.out, &header.namespace, &header.topics, now_ns())
+                .unwrap_or_else(|e| fail(&e));
+        tracing::warn!(
+            "continuing the record {} ({frames} frames): messages sent while no recorder ran are missing",
+            args.out.display()
+        );
+        rec
+    } else {
+        Recording::create(&args.out, &header, now_ns()).unwrap_or_else(|e| fail(&e))
+    };
     let mut status = bus.status_reporter(0).unwrap_or_else(|e| fail(&e));
     status.set_state(process_state::RUNNING);
     let _ = status.publish_now();

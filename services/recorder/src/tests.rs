@@ -137,3 +137,21 @@ fn an_unwritable_output_is_an_error_naming_the_file() {
         "{e}"
     );
 }
+
+#[test]
+fn a_restarted_recorder_continues_only_a_record_of_its_own_namespace() {
+    let path = temp_file("resume");
+    let h = header(&["mpc"]);
+    let mut rec = Recording::create(&path, &h, 0).expect("create");
+    rec.record(1, state(1)).expect("record");
+    rec.finish().expect("finish");
+    let (mut again, frames) = Recording::resume(&path, &h.namespace, &h.topics, 2).expect("resume");
+    assert_eq!(frames, 1);
+    again.record(3, state(9)).expect("record");
+    again.finish().expect("finish");
+    let record = Record::open(&path).expect("read");
+    assert_eq!(record.frames.len(), 2);
+    let other = Recording::resume(&path, "another-ns", &h.topics, 4);
+    let e = other.err().expect("refused");
+    assert!(e.contains("another-ns") && e.contains("--out"), "{e}");
+}
