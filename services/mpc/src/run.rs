@@ -132,11 +132,14 @@ fn hold_or_stop(
 /// The goal box binding without progress for this long is released, s.
 const GOAL_BOX_STALL_S: f64 = 2.0;
 
-/// The stall detector that stops the arm and the one that asks for a plan.
-fn stall_detectors(s: &Settings) -> (StallDetector, StallDetector) {
+/// Fresh end-of-run detectors (at the start and after a followed path): the
+/// convergence rule, the stall that stops the arm and the one that asks
+/// for a plan.
+fn detectors(s: &Settings) -> (FinishDetector, StallDetector, StallDetector) {
     // A converging run's slow tail (a few times the threshold) is no stall.
     let floor = 4.0 * s.config.convergence_rms_px;
     (
+        FinishDetector::new(s.config.convergence_rms_px, s.config.convergence_hold_s),
         StallDetector::new(s.stall_window_s, floor),
         StallDetector::new(s.blocked_window_s, floor),
     )
@@ -192,8 +195,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
 
     let n = controller.model().len();
     let dt_s = s.config.dt_s;
-    let mut finish = FinishDetector::new(s.config.convergence_rms_px, s.config.convergence_hold_s);
-    let (mut stall, mut blocked_stall) = stall_detectors(s);
+    let (mut finish, mut stall, mut blocked_stall) = detectors(s);
     let mut last_bounded_ns: Option<u64> = None;
     let mut plan_at_start = s.planning.mode == PlanMode::FromStart;
     let mut estimate: Option<PoseEstimate> = None;
@@ -284,11 +286,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
                 Ok(followed) => {
                     goal_box = followed.goal_box;
                     joint = Some(followed.joint);
-                    finish = FinishDetector::new(
-                        s.config.convergence_rms_px,
-                        s.config.convergence_hold_s,
-                    );
-                    (stall, blocked_stall) = stall_detectors(s);
+                    (finish, stall, blocked_stall) = detectors(s);
                     (last_features_ns, awaited_from_ns) = (None, now_ns());
                     features_grace_ns = REACQUIRE_TIMEOUT_NS;
                     last_step_ns = None;
@@ -430,11 +428,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
                 Ok(followed) => {
                     goal_box = followed.goal_box;
                     joint = Some(followed.joint);
-                    finish = FinishDetector::new(
-                        s.config.convergence_rms_px,
-                        s.config.convergence_hold_s,
-                    );
-                    (stall, blocked_stall) = stall_detectors(s);
+                    (finish, stall, blocked_stall) = detectors(s);
                     last_bounded_ns = None;
                     (last_features_ns, awaited_from_ns) = (None, now_ns());
                     features_grace_ns = REACQUIRE_TIMEOUT_NS;
