@@ -1,9 +1,11 @@
 //! Restart and resume with real processes: in a conrod run, each of the
-//! camera, tracker, observer, recorder and collision service is SIGKILLed
-//! mid-approach;
-//! the launcher restarts it (restart policy `on-failure`), the controller
-//! holds the arm at rest while its input is missing and resumes when it
-//! returns, and the run converges without collision or limit violation.
+//! camera, tracker, observer, recorder, collision service, controller and
+//! joint server is SIGKILLed mid-approach; the launcher restarts it (restart
+//! policy `on-failure`), the controller holds the arm at rest while its
+//! input is missing and resumes when it returns (a restarted controller
+//! starts over from the arm's state; a restarted joint server from the
+//! arm's last measured state), and the run converges without collision or
+//! limit violation.
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -11,7 +13,8 @@ use std::time::{Duration, Instant};
 
 use cavs_tests::{Proc, config, scratch, unique_ns};
 use common::bus::Bus;
-use common::msg::{ControlStatus, control_state};
+use common::msg::{ControlStatus, JointState, control_state};
+use common::record::Record;
 
 /// Pids of processes whose command line runs `binary` on namespace `ns`.
 fn pids_of(binary: &str, ns: &str) -> Vec<i32> {
@@ -132,6 +135,40 @@ fn kill_mid_approach_and_converge(service: &str) {
             .as_u64()
             .expect("count");
         assert!(states > 3000, "{states} joint states kept");
+    } else if service == "joint-server" {
+        // The new life starts where the arm is: no jump of the reference
+        // or of the arm across the restart (at the 5 % velocity limits the
+        // arm moves < 0.2 mrad per 1 kHz cycle; the start pose is > 0.1 rad away).
+        let record = Record::open(&dir.join("record.cavsrec")).expect("record");
+        let states: Vec<&JointState> = record.joint_states().map(|(_, s)| s).collect();
+        let restarts = states
+            .windows(2)
+            .filter(|w| w[1].header.seq < w[0].header.seq)
+            .count();
+        assert!(restarts >= 1, "no second life in the record");
+        let jump = |f: fn(&JointState) -> [f64; 6]| {
+            states
+                .windows(2)
+                .map(|w| {
+                    (0..6)
+                        .map(|j| (f(w[1])[j] - f(w[0])[j]).abs())
+                        .fold(0.0, f64::max)
+                })
+                .fold(0.0, f64::max)
+        };
+        let (ref_jump, q_jump) = (jump(|s| s.q_ref_rad), jump(|s| s.q_rad));
+        assert!(ref_jump < 5e-3, "reference jumped {ref_jump} rad");
+        assert!(q_jump < 5e-3, "arm jumped {q_jump} rad");
+        let log = std::fs::read_to_string(dir.join("joint-server.log")).expect("log");
+        assert!(
+            log.contains("resuming from the arm's last measured state"),
+            "{log}"
+        );
+        println!("joint-server: largest step of q_ref {ref_jump:.2e} rad, of q {q_jump:.2e} rad");
+    } else if service == "mpc" {
+        // The second controller owns the arm once the first is gone.
+        let mpc = std::fs::read_to_string(dir.join("mpc.log")).expect("mpc.log");
+        assert!(mpc.matches("mpc running").count() >= 2, "{mpc}");
     } else if service == "observer" {
         // The controller keeps its last pose; the new observer starts over by PnP.
         let log = std::fs::read_to_string(dir.join("observer.log")).expect("observer.log");
@@ -183,4 +220,14 @@ fn a_killed_recorder_is_restarted_and_continues_its_record() {
 #[test]
 fn a_killed_collision_service_is_restarted_and_the_run_converges() {
     one_at_a_time("dcc");
+}
+
+#[test]
+fn a_killed_controller_is_restarted_and_the_run_converges() {
+    one_at_a_time("mpc");
+}
+
+#[test]
+fn a_killed_joint_server_resumes_where_the_arm_is() {
+    one_at_a_time("joint-server");
 }

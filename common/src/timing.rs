@@ -11,6 +11,23 @@ pub fn now_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// Environment variable the launcher sets for every process it starts: the
+/// CLOCK_MONOTONIC time the run's processes started, ns (docs/DESIGN.md §6).
+pub const RUN_START_ENV: &str = "CAVS_RUN_START_NS";
+
+/// The run's time origin for the scenario's timed events (object motion,
+/// faults): `CAVS_RUN_START_NS` when the launcher set it, otherwise
+/// `fallback_ns` (a process started by hand counts from its own start).
+/// A value that does not parse is an error naming the variable.
+pub fn run_start_ns(fallback_ns: u64) -> Result<u64, String> {
+    match std::env::var(RUN_START_ENV) {
+        Err(_) => Ok(fallback_ns),
+        Ok(v) => v.trim().parse().map_err(|_| {
+            format!("{RUN_START_ENV} = {v:?}: expected CLOCK_MONOTONIC nanoseconds")
+        }),
+    }
+}
+
 /// Sleeps until the absolute CLOCK_MONOTONIC time `deadline_ns`. Absolute
 /// deadlines do not accumulate the drift of `sleep(period)` (docs/DESIGN.md §3 (topics)).
 pub fn sleep_until_ns(deadline_ns: u64) {

@@ -6,6 +6,7 @@
 //! - [`rejection`]: the reasons a command is refused;
 //! - [`braking`]: the minimum-jerk stop law and its duration search;
 //! - [`commander`]: one publisher commands the arm at a time;
+//! - [`encoders`]: the simulated arm's encoders, read by a restarted server;
 //! - [`interpolator`]: the reference state machine the loop steps every
 //!   cycle (hold, segment, coast, brake, watchdog);
 //!
@@ -15,6 +16,7 @@
 
 pub mod braking;
 pub mod commander;
+pub mod encoders;
 pub mod interpolator;
 pub mod rejection;
 pub mod safety;

@@ -4,15 +4,20 @@
 //! CRS A465 with it, publish JointState. On SIGINT/SIGTERM it brakes the arm
 //! to rest before exiting.
 
+use std::path::{Path, PathBuf};
+
 use clap::Parser;
 use common::bus::{Bus, install_shutdown_handler, shutdown_requested};
 use common::cli::{CommonArgs, fatal, init_logging};
 use common::collision::CollisionModel;
 use common::config::Scenario;
-use common::msg::{JointCommand, JointState, Pose, SimTruth, joint_status, process_state};
+use common::msg::{
+    JOINTS, JointCommand, JointState, Joints, Pose, SimTruth, joint_status, process_state,
+};
 use common::robot::ArmModel;
 use common::timing::{now_ns, sleep_until_ns, try_enable_realtime};
 use joint_server::commander::Commander;
+use joint_server::encoders::{ENCODER_FILE, EncoderReading, EncoderWriter, read_encoders};
 use joint_server::{Interpolator, Limits, State};
 use sim::clearance::TrueClearance;
 use sim::plant::{DriveParams, PidGains, Plant};
@@ -35,6 +40,53 @@ struct Args {
     /// Do not ask for SCHED_FIFO and locked memory even if permitted.
     #[arg(long)]
     no_realtime: bool,
+    /// The simulated arm's encoders: every measured state is written here,
+    /// and a joint server started on the same namespace resumes from the
+    /// newest one instead of the scenario's start pose. Default: the run
+    /// directory's `joint_server_encoders.bin` when `CAVS_RUN_DIR` is set
+    /// (the launcher sets it), otherwise none.
+    #[arg(long, value_name = "PATH")]
+    encoder_file: Option<PathBuf>,
+    /// Start from the scenario's `robot.q_start_rad` even if the encoder
+    /// file holds a state (the file is then overwritten).
+    #[arg(long)]
+    fresh_start: bool,
+}
+
+/// Where the arm is at start-up: the newest encoder reading of this
+/// namespace (a restart within a run), else the scenario's start pose. The
+/// arm is taken to be at rest: its brakes held it while no joint server ran.
+fn start_configuration(args: &Args, scenario: &Scenario, encoders: Option<&Path>) -> Joints {
+    let start = scenario.robot.q_start_rad;
+    let Some(path) = encoders.filter(|_| !args.fresh_start) else {
+        return start;
+    };
+    let reading = read_encoders(path, &args.common.ns).unwrap_or_else(|e| fatal("joint-server", e));
+    let Some(r) = reading else {
+        return start;
+    };
+    let r_min = &scenario.robot.q_min_rad;
+    let r_max = &scenario.robot.q_max_rad;
+    if let Some(j) = (0..JOINTS).find(|&j| r.q_rad[j] < r_min[j] || r.q_rad[j] > r_max[j]) {
+        fatal(
+            "joint-server",
+            format!(
+                "{}: the arm's last measured q[{j}] = {:.4} rad is outside robot.q_min_rad..q_max_rad \
+                 = {:.4}..{:.4}; move it back by hand or pass --fresh-start",
+                path.display(),
+                r.q_rad[j],
+                r_min[j],
+                r_max[j]
+            ),
+        );
+    }
+    tracing::info!(
+        "resuming from the arm's last measured state in {} ({:.2} s old): q = {:.4?}",
+        path.display(),
+        now_ns().saturating_sub(r.stamp_ns) as f64 * 1e-9,
+        r.q_rad
+    );
+    r.q_rad
 }
 
 fn limits(s: &Scenario) -> Limits {
@@ -50,7 +102,7 @@ fn limits(s: &Scenario) -> Limits {
     }
 }
 
-fn plant(s: &Scenario) -> Plant {
+fn plant(s: &Scenario, q_start_rad: Joints) -> Plant {
     let d = &s.truth.drives;
     let g = &s.joint_server;
     let params = std::array::from_fn(|j| DriveParams {
@@ -64,16 +116,24 @@ fn plant(s: &Scenario) -> Plant {
         ki: g.ki[j],
         kd: g.kd[j],
     });
-    Plant::new(s.robot.q_start_rad, params, gains)
+    Plant::new(q_start_rad, params, gains)
 }
 
 fn main() {
     init_logging();
     let args = Args::parse();
     let scenario = Scenario::load_or_exit(&args.common.scenario);
-    let mut interpolator = Interpolator::new(scenario.robot.q_start_rad, limits(&scenario))
-        .unwrap_or_else(|e| fatal("joint-server", e));
-    let mut plant = plant(&scenario);
+    let encoder_path = args
+        .encoder_file
+        .clone()
+        .or_else(|| std::env::var_os("CAVS_RUN_DIR").map(|d| PathBuf::from(d).join(ENCODER_FILE)));
+    let q_start = start_configuration(&args, &scenario, encoder_path.as_deref());
+    let mut encoders = encoder_path.as_deref().map(|p| {
+        EncoderWriter::open(p, &args.common.ns).unwrap_or_else(|e| fatal("joint-server", e))
+    });
+    let mut interpolator =
+        Interpolator::new(q_start, limits(&scenario)).unwrap_or_else(|e| fatal("joint-server", e));
+    let mut plant = plant(&scenario, q_start);
     if let Err(e) = install_shutdown_handler() {
         fatal("joint-server", e);
     }
@@ -142,8 +202,7 @@ fn main() {
     tracing::info!(
         rate_hz = scenario.joint_server.rate_hz,
         service = states.service(),
-        "joint server running at q = {:?}",
-        scenario.robot.q_start_rad
+        "joint server running at q = {q_start:?}"
     );
     status.set_state(process_state::RUNNING);
     let _ = status.publish_now();
@@ -273,6 +332,16 @@ fn main() {
         });
         if let Err(e) = published {
             status.record_error(&e.to_string());
+        }
+        if let Some(w) = encoders.as_mut() {
+            let reading = EncoderReading {
+                stamp_ns: now,
+                q_rad: q,
+                qd_rad_s: qd,
+            };
+            if let Err(e) = w.write(&reading) {
+                status.record_error(&e);
+            }
         }
         if status.cycles().is_multiple_of(truth_every) {
             // The simulated world is the sim side's to publish; controllers never read it.

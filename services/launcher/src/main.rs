@@ -176,11 +176,12 @@ fn main() {
     let joint_server_cpu = Scenario::load_or_exit(&scenario_copy)
         .joint_server
         .cpu_affinity;
-    let ctx = RunContext {
+    let mut ctx = RunContext {
         ns: &ns,
         scenario: &scenario_copy,
         run_dir: &run_dir,
         joint_server_cpu,
+        run_start_ns: common::timing::now_ns(),
     };
 
     let reference_q: Option<common::msg::Joints> = match &args.reference_q {
@@ -259,6 +260,8 @@ fn main() {
         }
     }
 
+    // Timed scenario events count from here, after the teach step.
+    ctx.run_start_ns = common::timing::now_ns();
     let (outcome, mut running) =
         supervise::run(&pipeline.processes, &ctx, &bin_dir, &pipeline.run, &bus);
     supervise::stop_all(

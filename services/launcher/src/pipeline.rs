@@ -111,7 +111,14 @@ pub enum RestartPolicy {
     Never,
     /// Started again (after the backoff) until `max_restarts` is spent.
     OnFailure,
+    /// Started again only when it crashed: killed by a signal, or a Rust
+    /// panic (exit code 101). A clean exit with an error code (a controller
+    /// that stops with a stated reason) ends the run as with `never`.
+    OnCrash,
 }
+
+/// Exit code of a Rust process that panicked.
+const PANIC_EXIT_CODE: i32 = 101;
 
 /// Default [`ProcessSpec::max_restarts`].
 pub const DEFAULT_MAX_RESTARTS: u32 = 3;
@@ -130,7 +137,21 @@ impl ProcessSpec {
     pub fn max_restarts(&self) -> u32 {
         match self.restart_policy() {
             RestartPolicy::Never => 0,
-            RestartPolicy::OnFailure => self.max_restarts.unwrap_or(DEFAULT_MAX_RESTARTS),
+            RestartPolicy::OnFailure | RestartPolicy::OnCrash => {
+                self.max_restarts.unwrap_or(DEFAULT_MAX_RESTARTS)
+            }
+        }
+    }
+
+    /// Whether an exit with `exit` is one the policy restarts after (the
+    /// restarts left are counted by the caller). A service exiting at all
+    /// is a failure; a driver only when it exits with an error.
+    pub fn restarts_after(&self, exit: std::process::ExitStatus) -> bool {
+        let failed = self.role == Role::Service || !exit.success();
+        match self.restart_policy() {
+            RestartPolicy::Never => false,
+            RestartPolicy::OnFailure => failed,
+            RestartPolicy::OnCrash => failed && exit.code().is_none_or(|c| c == PANIC_EXIT_CODE),
         }
     }
 
@@ -149,6 +170,10 @@ pub struct RunContext<'a> {
     /// `joint_server.cpu_affinity`: the CPU every process but the joint
     /// server is kept off.
     pub joint_server_cpu: Option<usize>,
+    /// CLOCK_MONOTONIC time the run's processes start, ns: the origin of the
+    /// scenario's timed events (object motion, faults), passed to every
+    /// process as `CAVS_RUN_START_NS`.
+    pub run_start_ns: u64,
 }
 
 impl Pipeline {
@@ -337,11 +362,31 @@ mod tests {
         };
         assert_eq!(spec("tracker").restart_policy(), RestartPolicy::OnFailure);
         assert_eq!(spec("tracker").max_restarts(), DEFAULT_MAX_RESTARTS);
-        assert_eq!(spec("mpc").restart_policy(), RestartPolicy::Never);
-        assert_eq!(spec("mpc").max_restarts(), 0);
-        // Until it resumes from the arm's last state, a restarted joint
-        // server would start from the scenario's start pose.
-        assert_eq!(spec("joint-server").restart_policy(), RestartPolicy::Never);
+        // The controller, a driver, is restarted when it crashes, but a
+        // stop with a stated reason (exit 1) ends the run.
+        let mpc = spec("mpc");
+        assert_eq!(mpc.restart_policy(), RestartPolicy::OnCrash);
+        assert_eq!(mpc.max_restarts(), DEFAULT_MAX_RESTARTS);
+        use std::os::unix::process::ExitStatusExt;
+        use std::process::ExitStatus;
+        let (killed, panicked) = (ExitStatus::from_raw(9), ExitStatus::from_raw(101 << 8));
+        let (stopped, done) = (ExitStatus::from_raw(1 << 8), ExitStatus::from_raw(0));
+        assert!(mpc.restarts_after(killed) && mpc.restarts_after(panicked));
+        assert!(!mpc.restarts_after(stopped) && !mpc.restarts_after(done));
+        // A driver without a policy is never restarted.
+        let mut driver = mpc.clone();
+        driver.restart = None;
+        assert_eq!(driver.restart_policy(), RestartPolicy::Never);
+        assert!(!driver.restarts_after(killed));
+        // The joint server resumes from the arm's last measured state.
+        assert_eq!(
+            spec("joint-server").restart_policy(),
+            RestartPolicy::OnFailure
+        );
+        assert!(
+            spec("joint-server").restarts_after(done),
+            "a service exiting at all fails"
+        );
         // A restarted recorder continues its record.
         assert_eq!(spec("recorder").restart_policy(), RestartPolicy::OnFailure);
     }
@@ -354,6 +399,7 @@ mod tests {
             scenario: Path::new("s.toml"),
             run_dir: Path::new("runs/x"),
             joint_server_cpu: None,
+            run_start_ns: 0,
         };
         let args = p.processes[0].expanded_args(&ctx);
         assert!(args.iter().any(|a| a == "n1"), "{args:?}");

@@ -70,6 +70,7 @@ pub fn spawn_logged(
         .env("CAVS_NS", ctx.ns)
         .env("CAVS_RUN_DIR", ctx.run_dir)
         .env("CAVS_SCENARIO", ctx.scenario)
+        .env(common::timing::RUN_START_ENV, ctx.run_start_ns.to_string())
         .stdin(Stdio::null())
         .stdout(out)
         .stderr(err);
@@ -214,7 +215,7 @@ pub fn run(
                 r.exit = Some(exit);
                 tracing::info!(process = %r.spec.name, "exited: {exit}");
                 let failed = r.spec.role == Role::Service || !exit.success();
-                if failed && r.restarts < r.spec.max_restarts() {
+                if r.spec.restarts_after(exit) && r.restarts < r.spec.max_restarts() {
                     let backoff = r.spec.restart_backoff();
                     eprintln!(
                         "launcher: process `{}` exited ({exit}); restart {} of {} in {:.1} s",
