@@ -127,3 +127,82 @@ fn a_missing_reference_file_is_one_line_naming_it() {
     assert_eq!(lines.len(), 1, "expected one line, got:\n{err}");
     assert!(lines[0].contains(path), "{}", lines[0]);
 }
+
+/// conrod.toml with `tables` inserted as sub-tables of `[truth]`.
+fn truth_tables_variant(tables: &str, dir: &std::path::Path, name: &str) -> std::path::PathBuf {
+    scenario_variant(
+        "conrod.toml",
+        &[("[truth.camera]", &format!("{tables}\n[truth.camera]"))],
+        dir,
+        name,
+    )
+}
+
+/// `[truth.object_motion]` with a good segment 0 and `second` as segment 1.
+fn motion_with_second_segment(second: &str) -> String {
+    format!(
+        "[truth.object_motion]\nsegments = [\n\
+         {{ start_s = 1.0, duration_s = 2.0, velocity_m_s = [0.01, 0.0, 0.0], angular_velocity_rad_s = [0.0, 0.0, 0.0] }},\n\
+         {second},\n]\n"
+    )
+}
+
+/// The sim-side readers of `[truth]` (and the launcher, which checks the
+/// scenario before starting anything) reject bad motion and fault tables.
+#[test]
+fn bad_truth_motion_and_faults_exit_2_naming_the_key() {
+    let dir = scratch("bad-truth");
+    let cases = [
+        (
+            motion_with_second_segment(
+                "{ start_s = 4.0, duration_s = 1.0, velocity_m_s = [0.0, nan, 0.0], angular_velocity_rad_s = [0.0, 0.0, 0.0] }",
+            ),
+            "truth.object_motion.segments[1].velocity_m_s[1]",
+        ),
+        (
+            motion_with_second_segment(
+                "{ start_s = 4.0, duration_s = -1.0, velocity_m_s = [0.0, 0.0, 0.0], angular_velocity_rad_s = [0.0, 0.0, 0.0] }",
+            ),
+            "truth.object_motion.segments[1].duration_s",
+        ),
+        (
+            // Starts inside segment 0, which ends at 3 s.
+            motion_with_second_segment(
+                "{ start_s = 2.5, duration_s = 1.0, velocity_m_s = [0.0, 0.0, 0.0], angular_velocity_rad_s = [0.0, 0.0, 0.1] }",
+            ),
+            "truth.object_motion.segments[1].start_s",
+        ),
+        (
+            "[truth.faults]\nframe_drop_windows = [{ start_s = -1.0, duration_s = 0.5 }]\n"
+                .to_string(),
+            "truth.faults.frame_drop_windows[0].start_s",
+        ),
+        (
+            // conrod has 10 truth points: 0..=9.
+            "[truth.faults]\nocclusions = [{ start_s = 1.0, duration_s = 0.5, features = [2, 10] }]\n"
+                .to_string(),
+            "truth.faults.occlusions[0].features[1]",
+        ),
+    ];
+    for (i, (tables, key)) in cases.iter().enumerate() {
+        let bad = truth_tables_variant(tables, &dir, &format!("truth_{i}.toml"));
+        for binary in ["camera", "joint-server", "launcher"] {
+            assert_config_error(binary, &bad, key);
+        }
+    }
+}
+
+#[test]
+fn a_fault_window_after_the_runs_timeout_exits_2_naming_the_key() {
+    let dir = scratch("bad-fault-window");
+    let tables =
+        "[truth.faults]\ndelay_spikes = [{ start_s = 50.0, duration_s = 20.0, delay_ms = 50.0 }]\n";
+    let bad = truth_tables_variant(tables, &dir, "late_window.toml");
+    // Inside the pipeline's 600 s, but not inside --timeout-s 60.
+    assert_config_error_with(
+        "launcher",
+        &bad,
+        "truth.faults.delay_spikes[0]",
+        &["--timeout-s", "60", "--dry-run"],
+    );
+}

@@ -396,6 +396,23 @@ pub struct SimTruth {
     pub clearance_m: f64,
 }
 
+/// `{ns}/sim/faults`, sim side only: one message per camera frame with an
+/// injected fault ([truth.faults]); `header.origin_ns` is the exposure time.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize, PlacementDefault)]
+#[type_name("cavs::InjectedFault")]
+#[repr(C)]
+pub struct InjectedFault {
+    pub header: Header,
+    /// The frame's index since the run start (exposure time x frame rate).
+    pub frame_index: u64,
+    /// 1: the frame was dropped (never published on camera/image).
+    pub dropped: u32,
+    /// Features not drawn in this frame (occlusion windows).
+    pub hidden_features: u32,
+    /// Extra exposure-to-publish delay of this frame, ns (delay spikes).
+    pub delay_ns: u64,
+}
+
 /// Writes `text` into a NUL-padded fixed field, cutting at a char boundary.
 pub fn write_text(field: &mut [u8; TEXT_BYTES], text: &str) {
     let mut end = text.len().min(TEXT_BYTES - 1);
@@ -442,5 +459,7 @@ mod tests {
         assert_eq!(size_of::<Header>(), 32);
         assert_eq!(size_of::<Feature>(), 24);
         assert_eq!(size_of::<PoseEstimate>() % 8, 0);
+        // No padding: the layout a C struct of the same fields has.
+        assert_eq!(size_of::<InjectedFault>(), 32 + 8 + 4 + 4 + 8);
     }
 }

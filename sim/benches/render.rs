@@ -1,6 +1,8 @@
 //! Frame time of the renderer on the conrod scenario's start view (the
 //! bird's-eye view of docs/DESIGN.md §6 (truth and model)): 300 frames each with the scenario's
-//! settings, without noise, and with a 0.8 px blur; median and p99 ms/frame.
+//! settings, without noise, with a 0.8 px blur, and with the geometry of
+//! config/conrod-cluttered.toml (obstacle solids, the conrod's body,
+//! distractors, lighting drift); median and p99 ms/frame.
 //! The close goal view of docs/DESIGN.md §6 (truth and model) (object 0.14 m ahead, large discs)
 //! follows for comparison.
 //!
@@ -13,18 +15,34 @@ use common::config::{RenderConfig, Scenario};
 use common::robot::ArmModel;
 use common::timing::{Summary, now_ns};
 use nalgebra::Point3;
-use sim::render::Renderer;
+use sim::render::{FrameInput, Renderer, Scene};
 
 const FRAMES: usize = 300;
 /// The goal configuration of docs/DESIGN.md §6 (truth and model) (object 0.14 m in front).
 const GOAL_Q_RAD: [f64; 6] = [1.560, 0.851, -2.752, -0.035, -1.453, -0.140];
 
+fn load(file: &str) -> Result<Scenario, String> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../config")
+        .join(file);
+    Scenario::load(&path).map_err(|e| format!("config error: {e}"))
+}
+
 fn main() -> ExitCode {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/conrod.toml");
-    let scenario = match Scenario::load(&path) {
+    let loaded = load("conrod.toml").and_then(|s| {
+        let cluttered = load("conrod-cluttered.toml")?;
+        let truth = &cluttered.truth;
+        let collision = truth
+            .collision
+            .as_ref()
+            .unwrap_or(&cluttered.model.collision);
+        let scene = Scene::from_collision(collision, &truth.render)?;
+        Ok((s, truth.render.clone(), scene))
+    });
+    let (scenario, cluttered, scene) = match loaded {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("config error: {e}");
+            eprintln!("{e}");
             return ExitCode::from(2);
         }
     };
@@ -36,7 +54,7 @@ fn main() -> ExitCode {
     let (e_t_c, b_t_o) = match poses {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("bad pose in {}: {e}", path.display());
+            eprintln!("bad pose in config/conrod.toml: {e}");
             return ExitCode::from(2);
         }
     };
@@ -54,13 +72,14 @@ fn main() -> ExitCode {
         .map(|p| Point3::new(p[0], p[1], p[2]))
         .collect();
     let variants = [
-        ("scenario settings", truth.render.clone()),
+        ("scenario settings", truth.render.clone(), Scene::default()),
         (
             "noise off",
             RenderConfig {
                 noise_sigma_grey: 0.0,
                 ..truth.render.clone()
             },
+            Scene::default(),
         ),
         (
             "blur 0.8 px",
@@ -68,7 +87,9 @@ fn main() -> ExitCode {
                 blur_sigma_px: 0.8,
                 ..truth.render.clone()
             },
+            Scene::default(),
         ),
+        ("cluttered geometry", cluttered, scene),
     ];
     println!(
         "render: conrod, {}x{} px, {FRAMES} frames per line",
@@ -76,8 +97,8 @@ fn main() -> ExitCode {
     );
     for (view, b_t_c) in views {
         println!("{view}:");
-        for (name, config) in &variants {
-            let mut renderer = match Renderer::new(&truth.camera, config) {
+        for (name, config, scene) in &variants {
+            let mut renderer = match Renderer::with_scene(&truth.camera, config, scene.clone()) {
                 Ok(r) => r,
                 Err(e) => {
                     eprintln!("renderer: {e}");
@@ -87,9 +108,16 @@ fn main() -> ExitCode {
             let mut out = vec![0u8; renderer.frame_len_px()];
             let mut samples = Vec::with_capacity(FRAMES);
             let mut visible = 0;
-            for _ in 0..FRAMES {
+            for k in 0..FRAMES {
+                let frame = FrameInput {
+                    b_t_c: &b_t_c,
+                    b_t_o: &b_t_o,
+                    object_points_o: &points,
+                    hidden: &[],
+                    time_s: k as f64 / config.frame_rate_hz,
+                };
                 let start = now_ns();
-                match renderer.render(&b_t_c, &b_t_o, &points, &mut out) {
+                match renderer.render_frame(&frame, &mut out) {
                     Ok(stats) => visible = stats.visible_features,
                     Err(e) => {
                         eprintln!("render: {e}");

@@ -7,8 +7,9 @@ use core::fmt::Debug;
 use iceoryx2::prelude::*;
 
 use crate::msg::{
-    CollisionRequest, CollisionResponse, ControlStatus, Features, Header, ImageFrame, JointCommand,
-    JointState, PlanRequest, PlanResponse, PlannedPath, PoseEstimate, SimTruth, Status,
+    CollisionRequest, CollisionResponse, ControlStatus, Features, Header, ImageFrame,
+    InjectedFault, JointCommand, JointState, PlanRequest, PlanResponse, PlannedPath, PoseEstimate,
+    SimTruth, Status,
 };
 
 /// Service settings shared by every process that opens a topic.
@@ -67,6 +68,8 @@ message!(Status, "status", history: 1, buffer: 16, subscribers: 8, publishers: 1
 // One per control step of whichever controller runs (mpc, ibvs, ...).
 message!(ControlStatus, "control/status", history: 1, buffer: 64, subscribers: 8, publishers: 2);
 message!(SimTruth, "sim/truth", history: 1, buffer: 64, subscribers: 8, publishers: 1);
+// At most one per camera frame (30 Hz), only for frames with an injected fault.
+message!(InjectedFault, "sim/faults", history: 1, buffer: 16, subscribers: 8, publishers: 1);
 // One per plan a controller follows (a handful per run).
 message!(PlannedPath, "planning/path", history: 4, buffer: 8, subscribers: 8, publishers: 2);
 

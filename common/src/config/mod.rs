@@ -2,6 +2,8 @@
 //! file, the key and what was expected (docs/DESIGN.md §6 (truth and model)).
 
 mod collision;
+mod faults;
+mod motion;
 mod mpc;
 mod observer;
 mod render;
@@ -14,6 +16,11 @@ use std::path::{Path, PathBuf};
 use nalgebra::Isometry3;
 
 pub use collision::CollisionConfig;
+pub use faults::{DelaySpike, FaultConfig, FaultWindow, MAX_DELAY_MS, Occlusion};
+pub use motion::{
+    MAX_OBJECT_ANGULAR_RATE_RAD_S, MAX_OBJECT_SPEED_M_S, MAX_SCHEDULE_TIME_S, MotionSegment,
+    ObjectMotion,
+};
 pub use mpc::MpcConfig;
 pub use observer::ObserverConfig;
 pub use render::RenderConfig;
@@ -140,3 +147,5 @@ impl PoseSpec {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod truth_schedule_tests;

@@ -14,8 +14,11 @@ use super::ConfigError;
 use super::validate::Checker;
 
 /// How the simulated camera renders frames (sim side, [truth.render]).
-/// Every key is required when the table is present; a scenario without the
-/// table gets [`RenderConfig::default`].
+/// The keys up to `supersampling` are required when the table is present; a
+/// scenario without the table gets [`RenderConfig::default`]. The clutter
+/// keys after them (solids, distractors, lighting drift) are optional and
+/// default to off, so a scenario that does not name them renders exactly as
+/// before they existed.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RenderConfig {
@@ -53,6 +56,78 @@ pub struct RenderConfig {
     /// Sub-samples per pixel axis where a disc edge crosses a pixel: the
     /// anti-aliasing that keeps blob centroids sub-pixel exact.
     pub supersampling: u32,
+    /// Draw the obstacle boxes of the collision geometry (`[truth.collision]`,
+    /// else `[model.collision]`) as flat-shaded, depth-tested solids that
+    /// hide the features behind them. Boxes lying entirely at or below the
+    /// table plane (the table-top obstacle) are not drawn: the textured table
+    /// plane already shows them. Default false.
+    #[serde(default)]
+    pub draw_obstacles: bool,
+    /// Grey level of an obstacle face that faces straight up; the other faces
+    /// are shaded by Lambert's law under a fixed light (the renderer's
+    /// `LIGHT_TOWARD_B`, from above and to the side). Default 120.
+    #[serde(default = "default_obstacle_grey")]
+    pub obstacle_grey: f64,
+    /// The object's body: a box fixed in the object frame, drawn when given
+    /// (independently of `draw_obstacles`). The feature discs should lie on or
+    /// just above its top face (+z of the object frame): a disc behind a face
+    /// is hidden. Default none (no body, as before).
+    #[serde(default)]
+    pub object_body: Option<BodyBox>,
+    /// Bright distractor discs on the top face of every obstacle that stands
+    /// above the table plane, at seeded random positions (0 = none, the
+    /// default). They are drawn whether or not `draw_obstacles` is set.
+    #[serde(default)]
+    pub distractors_per_obstacle: u32,
+    /// Radius of a distractor disc, m. Default 0.004 (the feature discs').
+    #[serde(default = "default_distractor_radius_m")]
+    pub distractor_radius_m: f64,
+    /// Grey level of a distractor. Default 230 (as bright as the features).
+    #[serde(default = "default_distractor_grey")]
+    pub distractor_grey: f64,
+    /// Seed of the distractor positions (part of the scene). Default 11.
+    #[serde(default = "default_distractor_seed")]
+    pub distractor_seed: u64,
+    /// Amplitude A of the lighting gain g(t) = 1 + A sin(2 pi t / T) that
+    /// multiplies the whole noise-free image (t: s since the run start), in
+    /// [0, 0.95]; 0 (the default) = constant lighting.
+    #[serde(default)]
+    pub lighting_drift_fraction: f64,
+    /// Period T of the lighting gain, s, in (0, 3600]. Default 10 s.
+    #[serde(default = "default_lighting_drift_period_s")]
+    pub lighting_drift_period_s: f64,
+}
+
+/// A box in the object frame (`[truth.render] object_body`).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyBox {
+    /// Centre in the object frame, m; the box's axes are the object's.
+    pub center_m: [f64; 3],
+    /// Half edge lengths along the object's x, y, z, m, each in (0, 1].
+    pub half_extents_m: [f64; 3],
+    /// Grey level of a face that faces straight up (see `obstacle_grey`).
+    pub grey: f64,
+}
+
+fn default_obstacle_grey() -> f64 {
+    120.0
+}
+
+fn default_distractor_radius_m() -> f64 {
+    0.004
+}
+
+fn default_distractor_grey() -> f64 {
+    230.0
+}
+
+fn default_distractor_seed() -> u64 {
+    11
+}
+
+fn default_lighting_drift_period_s() -> f64 {
+    10.0
 }
 
 impl Default for RenderConfig {
@@ -71,6 +146,15 @@ impl Default for RenderConfig {
             noise_seed: 1,
             blur_sigma_px: 0.0,
             supersampling: 4,
+            draw_obstacles: false,
+            obstacle_grey: default_obstacle_grey(),
+            object_body: None,
+            distractors_per_obstacle: 0,
+            distractor_radius_m: default_distractor_radius_m(),
+            distractor_grey: default_distractor_grey(),
+            distractor_seed: default_distractor_seed(),
+            lighting_drift_fraction: 0.0,
+            lighting_drift_period_s: default_lighting_drift_period_s(),
         }
     }
 }
@@ -79,6 +163,10 @@ impl Default for RenderConfig {
 pub const MAX_BLUR_SIGMA_PX: f64 = 8.0;
 /// Largest sub-sampling per axis (256 rays per edge pixel).
 pub const MAX_SUPERSAMPLING: u32 = 16;
+/// Most distractors per obstacle.
+pub const MAX_DISTRACTORS_PER_OBSTACLE: u32 = 64;
+/// Largest lighting drift amplitude: the gain stays above 0.05.
+pub const MAX_LIGHTING_DRIFT_FRACTION: f64 = 0.95;
 
 impl RenderConfig {
     /// Range checks; `key` is the table's dotted path for error messages.
@@ -137,102 +225,82 @@ impl RenderConfig {
                 ),
             )?;
         }
-        Ok(())
+        self.validate_clutter(&c, &k)
+    }
+
+    /// The optional solids, distractors and lighting drift.
+    fn validate_clutter(
+        &self,
+        c: &Checker<'_>,
+        k: &dyn Fn(&str) -> String,
+    ) -> Result<(), ConfigError> {
+        c.range(&k("obstacle_grey"), self.obstacle_grey, 0.0, 255.0, false)?;
+        if let Some(body) = &self.object_body {
+            for (i, v) in body.center_m.iter().enumerate() {
+                c.range(
+                    &k(&format!("object_body.center_m[{i}]")),
+                    *v,
+                    -1.0,
+                    1.0,
+                    false,
+                )?;
+            }
+            for (i, v) in body.half_extents_m.iter().enumerate() {
+                let key = k(&format!("object_body.half_extents_m[{i}]"));
+                c.range(&key, *v, 0.0, 1.0, true)?;
+            }
+            c.range(&k("object_body.grey"), body.grey, 0.0, 255.0, false)?;
+        }
+        if self.distractors_per_obstacle > MAX_DISTRACTORS_PER_OBSTACLE {
+            c.fail(
+                &k("distractors_per_obstacle"),
+                format!(
+                    "{} is out of range, expected 0..={MAX_DISTRACTORS_PER_OBSTACLE}",
+                    self.distractors_per_obstacle
+                ),
+            )?;
+        }
+        c.range(
+            &k("distractor_radius_m"),
+            self.distractor_radius_m,
+            0.0,
+            0.05,
+            true,
+        )?;
+        c.range(
+            &k("distractor_grey"),
+            self.distractor_grey,
+            0.0,
+            255.0,
+            false,
+        )?;
+        c.range(
+            &k("lighting_drift_fraction"),
+            self.lighting_drift_fraction,
+            0.0,
+            MAX_LIGHTING_DRIFT_FRACTION,
+            false,
+        )?;
+        c.range(
+            &k("lighting_drift_period_s"),
+            self.lighting_drift_period_s,
+            0.0,
+            3600.0,
+            true,
+        )
+    }
+
+    /// The lighting gain g(t) = 1 + A sin(2 pi t / T) at `time_s` since the
+    /// run start (1 when the drift is off, and for a non-finite time).
+    pub fn lighting_gain(&self, time_s: f64) -> f64 {
+        let a = self.lighting_drift_fraction;
+        if a == 0.0 || !time_s.is_finite() {
+            return 1.0;
+        }
+        1.0 + a * (std::f64::consts::TAU * time_s / self.lighting_drift_period_s).sin()
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The [truth.render] table recommended for the scenario files.
-    const SNIPPET: &str = "\
-frame_rate_hz = 30.0
-disc_radius_m = 0.004
-disc_grey = 230.0
-table_height_m = 0.10
-table_grey_mean = 90.0
-table_texture_contrast_grey = 25.0
-table_texture_cell_m = 0.08
-table_texture_seed = 7
-outside_grey = 40.0
-noise_sigma_grey = 2.0
-noise_seed = 1
-blur_sigma_px = 0.0
-supersampling = 4
-";
-
-    fn check(config: &RenderConfig) -> Result<(), ConfigError> {
-        config.validate(Path::new("s.toml"), "truth.render")
-    }
-
-    #[test]
-    fn recommended_snippet_parses_to_the_default_and_validates() {
-        let parsed: RenderConfig = toml::from_str(SNIPPET).expect("snippet parses");
-        assert_eq!(parsed, RenderConfig::default());
-        assert!(check(&parsed).is_ok());
-    }
-
-    #[test]
-    fn unknown_and_missing_keys_are_errors() {
-        let extra = format!("{SNIPPET}gamma = 1.0\n");
-        assert!(toml::from_str::<RenderConfig>(&extra).is_err());
-        let missing = SNIPPET.replace("noise_seed = 1\n", "");
-        assert!(toml::from_str::<RenderConfig>(&missing).is_err());
-    }
-
-    #[test]
-    fn out_of_range_values_name_the_key_and_the_range() {
-        let cases: [(&str, RenderConfig); 6] = [
-            (
-                "disc_radius_m",
-                RenderConfig {
-                    disc_radius_m: 0.0,
-                    ..RenderConfig::default()
-                },
-            ),
-            (
-                "noise_sigma_grey",
-                RenderConfig {
-                    noise_sigma_grey: -1.0,
-                    ..RenderConfig::default()
-                },
-            ),
-            (
-                "blur_sigma_px",
-                RenderConfig {
-                    blur_sigma_px: f64::NAN,
-                    ..RenderConfig::default()
-                },
-            ),
-            (
-                "supersampling",
-                RenderConfig {
-                    supersampling: 0,
-                    ..RenderConfig::default()
-                },
-            ),
-            (
-                "table_texture_contrast_grey",
-                RenderConfig {
-                    table_grey_mean: 240.0,
-                    table_texture_contrast_grey: 20.0,
-                    ..RenderConfig::default()
-                },
-            ),
-            (
-                "frame_rate_hz",
-                RenderConfig {
-                    frame_rate_hz: 0.0,
-                    ..RenderConfig::default()
-                },
-            ),
-        ];
-        for (name, config) in cases {
-            let e = check(&config).expect_err(name);
-            assert_eq!(e.key, format!("truth.render.{name}"), "{e}");
-            assert!(e.message.contains("expected"), "{e}");
-            assert!(!e.to_string().contains('\n'), "{e}");
-        }
-    }
-}
+#[path = "render_tests.rs"]
+mod tests;

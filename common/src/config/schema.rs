@@ -3,7 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{CollisionConfig, MpcConfig, ObserverConfig, RenderConfig, TrackerConfig};
+use super::{
+    CollisionConfig, FaultConfig, MpcConfig, ObjectMotion, ObserverConfig, RenderConfig,
+    TrackerConfig,
+};
 use crate::camera::CameraIntrinsics;
 use crate::msg::Joints;
 
@@ -122,6 +125,15 @@ pub struct Truth {
     /// (`[model.collision]`), as in the thesis, where they were measured.
     #[serde(default)]
     pub collision: Option<CollisionConfig>,
+    /// How the object moves during the run (`[truth.object_motion]`,
+    /// piecewise-constant twist in the base frame). Absent: it stays at
+    /// `object_pose`.
+    #[serde(default)]
+    pub object_motion: Option<ObjectMotion>,
+    /// Camera faults: frame drops, occlusions, delay spikes
+    /// (`[truth.faults]`). Absent: none.
+    #[serde(default)]
+    pub faults: FaultConfig,
 }
 
 /// The simulated joint drives: joint-side inertia and friction per joint.

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use super::motion::MAX_SCHEDULE_TIME_S;
 use super::{ConfigError, PoseSpec, Scenario};
 use crate::camera::CameraIntrinsics;
 use crate::msg::{IMAGE_HEIGHT_PX, IMAGE_WIDTH_PX, Joints, MAX_FEATURES};
@@ -40,6 +41,30 @@ impl<'a> Checker<'a> {
         self.fail(
             key,
             format!("{value} is out of range, expected a number in {low}{lo}, {hi}]"),
+        )
+    }
+
+    /// A scheduled window: `{key}.start_s` in [0, MAX_SCHEDULE_TIME_S] and
+    /// `{key}.duration_s` in (0, MAX_SCHEDULE_TIME_S].
+    pub(crate) fn interval(
+        &self,
+        key: &str,
+        start_s: f64,
+        duration_s: f64,
+    ) -> Result<(), ConfigError> {
+        self.range(
+            &format!("{key}.start_s"),
+            start_s,
+            0.0,
+            MAX_SCHEDULE_TIME_S,
+            false,
+        )?;
+        self.range(
+            &format!("{key}.duration_s"),
+            duration_s,
+            0.0,
+            MAX_SCHEDULE_TIME_S,
+            true,
         )
     }
 
@@ -283,6 +308,12 @@ impl Scenario {
         if let Some(collision) = &t.collision {
             collision.validate(file, "truth.collision")?;
         }
+        if let Some(motion) = &t.object_motion {
+            motion.validate(file, "truth.object_motion")?;
+        }
+        // After the points check, so the count the occlusions index is sane.
+        t.faults
+            .validate(file, "truth.faults", t.object_points_m.len())?;
 
         let m = &self.model;
         c.pose("model.e_t_c", &m.e_t_c)?;

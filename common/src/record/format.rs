@@ -8,15 +8,16 @@ use serde::{Deserialize, Serialize};
 
 use crate::bus::Message;
 use crate::msg::{
-    ControlStatus, Features, Header, ImageFrame, JointCommand, JointState, Joints, PlannedPath,
-    PoseEstimate, SimTruth, Status,
+    ControlStatus, Features, Header, ImageFrame, InjectedFault, JointCommand, JointState, Joints,
+    PlannedPath, PoseEstimate, SimTruth, Status,
 };
 
 /// First bytes of every record file.
 pub const MAGIC: [u8; 8] = *b"CAVSREC\0";
 /// The format version this code writes and reads.
-pub const FORMAT_VERSION: u32 = 3;
-/// The oldest version a reader still accepts (3 only added a payload variant).
+pub const FORMAT_VERSION: u32 = 4;
+/// The oldest version a reader still accepts (3 and 4 only appended payload
+/// variants, so older files decode unchanged).
 pub const OLDEST_READABLE_VERSION: u32 = 2;
 /// Largest frame (and header) a reader accepts: far above the largest payload
 /// (a few KiB), so that a corrupt length is reported instead of allocated.
@@ -42,6 +43,7 @@ pub mod topic {
     pub const CONTROL_STATUS: &str = <ControlStatus as Message>::TOPIC;
     pub const SIM_TRUTH: &str = <SimTruth as Message>::TOPIC;
     pub const PLANNED_PATH: &str = <PlannedPath as Message>::TOPIC;
+    pub const INJECTED_FAULT: &str = <InjectedFault as Message>::TOPIC;
 
     /// `status/<process>`.
     pub fn status(process: &str) -> String {
@@ -123,6 +125,8 @@ pub enum Payload {
     ControlStatus(Box<ControlStatus>),
     SimTruth(SimTruth),
     PlannedPath(Box<PlannedPath>),
+    /// A fault the simulated camera injected into one frame (version 4).
+    InjectedFault(InjectedFault),
 }
 
 impl Payload {
@@ -137,6 +141,7 @@ impl Payload {
             Payload::ControlStatus(m) => &m.header,
             Payload::SimTruth(m) => &m.header,
             Payload::PlannedPath(m) => &m.header,
+            Payload::InjectedFault(m) => &m.header,
         }
     }
 
@@ -152,6 +157,7 @@ impl Payload {
             Payload::ControlStatus(_) => topic::CONTROL_STATUS,
             Payload::SimTruth(_) => topic::SIM_TRUTH,
             Payload::PlannedPath(_) => topic::PLANNED_PATH,
+            Payload::InjectedFault(_) => topic::INJECTED_FAULT,
         })
     }
 }

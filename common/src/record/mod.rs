@@ -2,11 +2,13 @@
 //! received, with its topic and receive stamp, so that a run can be judged
 //! (converged? collision? limits? latency?) after the processes are gone.
 //!
-//! # File format, version 3
+//! # File format, version 4
 //!
 //! Version 2 added `Header::input_ns` to every message; version 1 records
 //! are refused with the version named. Version 3 appended the
-//! `PlannedPath` payload; version 2 records read unchanged.
+//! `PlannedPath` payload and version 4 the `InjectedFault` payload
+//! (`sim/faults`); version 2 and 3 records read unchanged (they simply hold
+//! none of the newer variants).
 //!
 //! All integers are little endian. The file is
 //!
@@ -36,13 +38,17 @@
 //! know instead of guessing; a new field means a new version.
 //!
 //! Besides the format: [`gaps`] detects lost messages from the header
-//! sequence numbers (live in the recorder, offline in the summary), and
-//! [`summary`] condenses a record into the run's `summary.json`.
+//! sequence numbers (live in the recorder, offline in the summary),
+//! [`faults`] counts the camera's injected faults, and [`summary`]
+//! condenses a record into the run's `summary.json`.
 
 mod error;
+pub mod faults;
 mod format;
 pub mod gaps;
+mod image_checks;
 pub mod motion_bound;
+pub mod motion_truth;
 mod reader;
 mod report;
 pub mod stages;
@@ -50,6 +56,7 @@ pub mod summary;
 mod writer;
 
 pub use error::RecordError;
+pub use faults::FaultsInjected;
 pub use format::{
     FORMAT_VERSION, Frame, ImageMeta, MAGIC, MAX_FRAME_BYTES, OLDEST_READABLE_VERSION, Payload,
     RecordHeader, bincode_config, topic,
@@ -64,6 +71,10 @@ pub use writer::RecordWriter;
 /// File name of the record inside a run directory.
 pub const RECORD_FILE: &str = "record.cavsrec";
 
+#[cfg(test)]
+mod faults_tests;
+#[cfg(test)]
+mod motion_truth_tests;
 #[cfg(test)]
 mod stages_tests;
 #[cfg(test)]

@@ -12,7 +12,8 @@ use super::format::{
     RecordHeader, bincode_config,
 };
 use crate::msg::{
-    ControlStatus, Features, JointCommand, JointState, PlannedPath, PoseEstimate, SimTruth, Status,
+    ControlStatus, Features, InjectedFault, JointCommand, JointState, PlannedPath, PoseEstimate,
+    SimTruth, Status,
 };
 
 /// Reads frames one at a time, so that a long record need not fit in memory.
@@ -58,7 +59,7 @@ impl<R: Read> RecordReader<R> {
             return Err(bad_header(format!("the file ends after {got} bytes")));
         }
         let version = u32::from_le_bytes([preamble[8], preamble[9], preamble[10], preamble[11]]);
-        // Version 3 only appended a payload variant: version 2 reads as is.
+        // Versions 3 and 4 only appended payload variants: 2 and 3 read as is.
         if !(OLDEST_READABLE_VERSION..=FORMAT_VERSION).contains(&version) {
             return Err(RecordError::UnsupportedVersion {
                 path: path.to_path_buf(),
@@ -255,6 +256,10 @@ impl Record {
     typed!(
         /// `(recv_ns, message)` of every `planning/path`.
         planned_paths, PlannedPath, PlannedPath
+    );
+    typed!(
+        /// `(recv_ns, message)` of every `sim/faults`.
+        injected_faults, InjectedFault, InjectedFault
     );
 
     /// `(recv_ns, process, heartbeat)` of every `status/<process>`.

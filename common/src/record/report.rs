@@ -125,6 +125,14 @@ impl RunSummary {
                 "features lost (tracker)",
                 self.features_lost_by_tracker.to_string(),
             ),
+            (
+                "object moved (truth)",
+                match (self.object_moved, self.converged_after_object_still_s) {
+                    (false, _) => "no".to_string(),
+                    (true, Some(t)) => format!("yes, converged {t:.2} s after it stopped"),
+                    (true, None) => "yes, not converged after it stopped".to_string(),
+                },
+            ),
             ("solve time", stats(self.solve_time_ms, "ms")),
             (
                 "exposure -> command",
@@ -182,6 +190,10 @@ impl RunSummary {
             ("  command transport", st.command_transport_ms),
         ] {
             rows.push((name, stats(s, "ms")));
+        }
+        // Only runs with `[truth.faults]` show the row.
+        if !self.faults_injected.is_none() {
+            rows.push(("faults injected", self.faults_injected.to_text()));
         }
         if self.truncated_tail {
             rows.push(("record", "final frame truncated".to_string()));

@@ -5,18 +5,21 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
+use super::faults::FaultsInjected;
 use super::gaps::{SeqTracker, TopicSeqStats};
+use super::image_checks::{features_lost, fov_exits};
 use super::motion_bound::time_optimal_bound_s;
+use super::motion_truth::{ObjectMotionTruth, ObjectVelocityError, first_converged_from};
 use super::reader::Record;
 use super::stages::{StageLatency, stage_latency};
-use crate::camera::CameraIntrinsics;
 use crate::config::{RobotConfig, Scenario};
-use crate::msg::{Features, Joints, MAX_FEATURES, control_state, read_text, rejection};
+use crate::msg::{Joints, control_state, read_text, rejection};
 use crate::reference::ReferenceFeatures;
 use crate::timing::Summary;
+
+pub use super::image_checks::rms_against_reference;
 
 /// Status processes that are not controllers (the rest of a pipeline).
 const NOT_CONTROLLERS: &[&str] = &[
@@ -115,6 +118,30 @@ pub struct RunSummary {
     pub process_restarts: BTreeMap<String, u32>,
     /// Valid-to-invalid transitions of tracked features.
     pub features_lost_by_tracker: u64,
+    /// Faults the simulated camera injected (`sim/faults`, `[truth.faults]`);
+    /// all zero without faults.
+    #[serde(default)]
+    pub faults_injected: FaultsInjected,
+    /// The TRUE object pose (`sim/truth` bTo) changed during the run
+    /// (`[truth.object_motion]`; see `common::record::motion_truth`).
+    #[serde(default)]
+    pub object_moved: bool,
+    /// When the true object stopped for good (first `sim/truth` sample at its
+    /// final pose), s since the start of servoing (the origin of
+    /// `time_to_converge_s`; negative if it stopped before). `None`: it never
+    /// moved, still moved at the end, or nothing started servoing.
+    #[serde(default)]
+    pub object_still_at_s: Option<f64>,
+    /// From the object stopping for good to the first converged step after
+    /// it, s. `None`: it never moved (or never stopped), or the run did not
+    /// end converged.
+    #[serde(default)]
+    pub converged_after_object_still_s: Option<f64>,
+    /// The observer's twist estimate against the true twist while the object
+    /// moved and for 1 s after each motion (`None`: no motion or no valid
+    /// estimate then).
+    #[serde(default)]
+    pub object_velocity_error: Option<ObjectVelocityError>,
     /// Controller solve time per step (`ControlStatus::solve_ns`), ms.
     pub solve_time_ms: Option<LatencyStats>,
     /// Exposure to joint command (`stamp_ns - origin_ns`), ms.
@@ -178,6 +205,8 @@ pub fn summarize(
         _ => None,
     };
     let stages = stage_latency(record);
+    let motion = ObjectMotionTruth::of_record(record);
+    let still_ns = motion.still_at_ns();
     RunSummary {
         namespace: record.header.namespace.clone(),
         scenario: scenario.scenario.name.clone(),
@@ -206,6 +235,16 @@ pub fn summarize(
             &scenario.truth.object_points_m,
         ),
         features_lost_by_tracker: features_lost(record),
+        faults_injected: FaultsInjected::of_record(record),
+        object_moved: motion.moved(),
+        object_still_at_s: still_ns
+            .zip(convergence.start_ns)
+            .map(|(still, start)| (still as i128 - start as i128) as f64 * 1e-9),
+        converged_after_object_still_s: still_ns.and_then(|still| {
+            let at = first_converged_from(record, still)?;
+            Some((at - still) as f64 * 1e-9)
+        }),
+        object_velocity_error: motion.velocity_error(record),
         solve_time_ms: stages.controller_law_ms,
         end_to_end_latency_ms: LatencyStats::from_ns(&mut e2e_ns, 1e6),
         joint_loop_lateness_us: LatencyStats::from_ns(&mut lateness_ns, 1e3),
@@ -222,6 +261,9 @@ pub fn summarize(
 struct Convergence {
     converged: bool,
     reason: String,
+    /// Receive stamp of the start of servoing (first command or servoing
+    /// status, else the first status), the origin of `time_s`.
+    start_ns: Option<u64>,
     time_s: Option<f64>,
 }
 
@@ -232,6 +274,7 @@ fn convergence(record: &Record) -> Convergence {
         return Convergence {
             converged: false,
             reason: "no controller status recorded".into(),
+            start_ns: None,
             time_s: None,
         };
     };
@@ -262,6 +305,7 @@ fn convergence(record: &Record) -> Convergence {
     Convergence {
         converged,
         reason,
+        start_ns,
         time_s,
     }
 }
@@ -338,7 +382,7 @@ fn limit_ratios(record: &Record, robot: &RobotConfig) -> (Worst, Worst) {
     (position, velocity)
 }
 
-/// Counts, per object point, the times its TRUE projection left the image.
+/// Total duration of the followed plans' segments, s (`None` without a plan).
 fn planned_motion_s(record: &Record) -> Option<f64> {
     let total: f64 = record
         .planned_paths()
@@ -351,67 +395,4 @@ fn planned_motion_s(record: &Record) -> Option<f64> {
         })
         .sum();
     (record.planned_paths().next().is_some()).then_some(total)
-}
-
-fn fov_exits(record: &Record, camera: &CameraIntrinsics, points_m: &[[f64; 3]]) -> u64 {
-    let mut inside_before: Vec<Option<bool>> = vec![None; points_m.len()];
-    let mut exits = 0;
-    for (_, truth) in record.sim_truth() {
-        let c_t_o = truth.b_t_c.to_isometry().inverse() * truth.b_t_o.to_isometry();
-        for (p, before) in points_m.iter().zip(inside_before.iter_mut()) {
-            let p_c = c_t_o * Point3::from(*p);
-            let inside = camera
-                .project(&p_c)
-                .is_some_and(|uv| camera.visible(uv, 0.0));
-            if *before == Some(true) && !inside {
-                exits += 1;
-            }
-            *before = Some(inside);
-        }
-    }
-    exits
-}
-
-fn valid_indices(f: &Features) -> BTreeSet<u32> {
-    f.items
-        .iter()
-        .take((f.count as usize).min(MAX_FEATURES))
-        .filter(|i| i.valid != 0)
-        .map(|i| i.model_index)
-        .collect()
-}
-
-/// Valid-to-invalid transitions per model point (a point missing from a
-/// message counts as invalid).
-fn features_lost(record: &Record) -> u64 {
-    let mut valid_before = BTreeSet::new();
-    let mut lost = 0;
-    for (_, f) in record.features() {
-        let valid = valid_indices(f);
-        lost += valid_before.difference(&valid).count() as u64;
-        valid_before = valid;
-    }
-    lost
-}
-
-/// RMS of |p - p_d| over the valid features that have a reference, px.
-pub fn rms_against_reference(f: &Features, reference: &ReferenceFeatures) -> Option<f64> {
-    let mut sum_px2 = 0.0;
-    let mut n = 0usize;
-    for item in f
-        .items
-        .iter()
-        .take((f.count as usize).min(MAX_FEATURES))
-        .filter(|i| i.valid != 0)
-    {
-        if let Some(r) = reference
-            .features
-            .iter()
-            .find(|r| r.model_index == item.model_index)
-        {
-            sum_px2 += (item.u_px - r.u_px).powi(2) + (item.v_px - r.v_px).powi(2);
-            n += 1;
-        }
-    }
-    (n > 0).then(|| (sum_px2 / n as f64).sqrt())
 }

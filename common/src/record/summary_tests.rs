@@ -11,15 +11,15 @@ use crate::msg::{
 };
 use crate::reference::{ReferenceFeature, ReferenceFeatures};
 
-const MS: u64 = 1_000_000;
-const S: u64 = 1_000_000_000;
+pub(super) const MS: u64 = 1_000_000;
+pub(super) const S: u64 = 1_000_000_000;
 
-fn conrod() -> Scenario {
+pub(super) fn conrod() -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/conrod.toml"))
         .expect("config/conrod.toml")
 }
 
-fn h(seq: u64, stamp_ns: u64, origin_ns: u64) -> Header {
+pub(super) fn h(seq: u64, stamp_ns: u64, origin_ns: u64) -> Header {
     Header {
         stamp_ns,
         seq,
@@ -39,7 +39,14 @@ fn joint_state(t: u64, seq: u64, q: Joints, qd: Joints, lateness_ns: u64) -> Fra
     Frame::new(t, Payload::JointState(Box::new(s)))
 }
 
-fn control(t: u64, seq: u64, state: u32, rms_px: f64, solve_ns: u64, reason: &str) -> Frame {
+pub(super) fn control(
+    t: u64,
+    seq: u64,
+    state: u32,
+    rms_px: f64,
+    solve_ns: u64,
+    reason: &str,
+) -> Frame {
     let mut c = defaulted::<ControlStatus>();
     c.header = h(seq, t, 0);
     c.state = state;
@@ -118,7 +125,7 @@ fn reference() -> ReferenceFeatures {
     }
 }
 
-fn record(frames: Vec<Frame>) -> Record {
+pub(super) fn record(frames: Vec<Frame>) -> Record {
     let header = RecordHeader::now(
         "ns",
         "recorder test",

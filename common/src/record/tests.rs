@@ -8,8 +8,8 @@ use iceoryx2::prelude::PlacementDefault;
 
 use super::*;
 use crate::msg::{
-    ControlStatus, Feature, Features, Header, ImageFrame, JointCommand, JointState, PoseEstimate,
-    SimTruth, Status, control_state, write_text,
+    ControlStatus, Feature, Features, Header, ImageFrame, InjectedFault, JointCommand, JointState,
+    PoseEstimate, SimTruth, Status, control_state, write_text,
 };
 
 /// A fresh directory per test under the system temp dir.
@@ -101,6 +101,13 @@ pub(super) fn every_payload() -> Vec<Payload> {
         },
         Payload::ControlStatus(control),
         Payload::SimTruth(truth),
+        Payload::InjectedFault(InjectedFault {
+            header: header(9),
+            frame_index: 42,
+            dropped: 1,
+            hidden_features: 3,
+            delay_ns: 25_000_000,
+        }),
     ]
 }
 
@@ -134,6 +141,15 @@ fn frames() -> Vec<Frame> {
         .collect()
 }
 
+/// The frames a record of format `version` could hold (no later variants).
+fn frames_of_version(version: u32) -> Vec<Frame> {
+    let mut frames = frames();
+    if version < 4 {
+        frames.retain(|f| !matches!(f.payload, Payload::InjectedFault(_)));
+    }
+    frames
+}
+
 #[test]
 fn every_payload_kind_round_trips_in_order() {
     let dir = temp_dir("roundtrip");
@@ -163,7 +179,8 @@ fn every_payload_kind_round_trips_in_order() {
             "vision/pose",
             "status/mpc",
             "control/status",
-            "sim/truth"
+            "sim/truth",
+            "sim/faults"
         ]
     );
     // Typed accessors see exactly their kind.
@@ -188,8 +205,20 @@ fn every_payload_kind_round_trips_in_order() {
     assert_eq!(record.control_status().next().expect("cs").1.rms_px, 0.4);
     let (recv, truth) = record.sim_truth().next().expect("truth");
     assert_eq!((recv, truth.clearance_m), (10_007, -0.001));
+    let (recv, fault) = record.injected_faults().next().expect("fault");
+    assert_eq!(
+        (
+            recv,
+            fault.frame_index,
+            fault.dropped,
+            fault.hidden_features
+        ),
+        (10_008, 42, 1, 3)
+    );
+    assert_eq!(fault.delay_ns, 25_000_000);
+    assert_eq!(record.injected_faults().count(), 1);
     let counts = record.counts_by_topic();
-    assert_eq!(counts.len(), 8);
+    assert_eq!(counts.len(), 9);
     assert!(counts.values().all(|&n| n == 1));
 }
 
@@ -233,12 +262,55 @@ fn another_format_version_is_rejected_naming_both_versions() {
         ),
         "{e}"
     );
-    assert!(e.to_string().contains("version 7, expected 2 to 3"), "{e}");
-    // Version 2 (before the planned-path payload) still reads.
-    bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
+    assert!(e.to_string().contains("version 7, expected 2 to 4"), "{e}");
+    bytes[8..12].copy_from_slice(&1u32.to_le_bytes());
     std::fs::write(&path, &bytes).expect("write");
-    let old = Record::open(&path).expect("a version 2 record reads");
-    assert_eq!(old.frames.len(), frames().len());
+    let e = Record::open(&path).expect_err("version 1");
+    assert!(e.to_string().contains("version 1, expected 2 to 4"), "{e}");
+}
+
+#[test]
+fn version_2_and_3_records_still_read() {
+    // 2: before the planned-path payload; 3: before the injected-fault one.
+    for version in [2u32, 3] {
+        let dir = temp_dir(&format!("version-{version}"));
+        let written = frames_of_version(version);
+        let (path, _) = write_record(&dir, &written);
+        let mut bytes = std::fs::read(&path).expect("read");
+        bytes[8..12].copy_from_slice(&version.to_le_bytes());
+        std::fs::write(&path, &bytes).expect("write");
+        let old = Record::open(&path).unwrap_or_else(|e| panic!("version {version}: {e}"));
+        assert_eq!(old.frames.len(), written.len(), "version {version}");
+        for (a, b) in written.iter().zip(&old.frames) {
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "version {version}");
+        }
+        assert_eq!(old.injected_faults().count(), 0);
+    }
+}
+
+#[test]
+fn the_injected_fault_payload_is_variant_9_with_its_fields_in_order() {
+    let fault = InjectedFault {
+        header: header(1),
+        frame_index: 0x0102,
+        dropped: 1,
+        hidden_features: 2,
+        delay_ns: 7,
+    };
+    let bytes = bincode::serde::encode_to_vec(Payload::InjectedFault(fault), bincode_config())
+        .expect("encode");
+    assert_eq!(bytes.len(), 4 + 32 + 8 + 4 + 4 + 8);
+    assert_eq!(u32::from_le_bytes(bytes[..4].try_into().expect("4")), 9);
+    let field = |at: usize, n: usize| {
+        let mut b = [0u8; 8];
+        b[..n].copy_from_slice(&bytes[at..at + n]);
+        u64::from_le_bytes(b)
+    };
+    // After the variant index and the 32-byte header.
+    assert_eq!(field(36, 8), 0x0102);
+    assert_eq!(field(44, 4), 1);
+    assert_eq!(field(48, 4), 2);
+    assert_eq!(field(52, 8), 7);
 }
 
 #[test]

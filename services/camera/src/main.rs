@@ -3,6 +3,9 @@
 //! the exposure time, puts the TRUE camera (true eTc, true intrinsics) there
 //! and renders the TRUE scene straight into the loaned shared-memory frame
 //! of `{ns}/camera/image`. `origin_ns` (the exposure time) starts here.
+//! The true object moves by `[truth.object_motion]` and the frames suffer
+//! the faults of `[truth.faults]` on the run clock (`CAVS_RUN_START_NS`);
+//! every frame with an injected fault is reported on `{ns}/sim/faults`.
 //!
 //! `--teach DIR` instead renders the reference image from the scenario's
 //! `[teach]` pose (reached by IK on the truth) into DIR and exits.
@@ -10,18 +13,18 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use camera::{ExposureInterpolator, FrameClock};
+use camera::{ExposureInterpolator, FrameClock, WorldEvents};
 use clap::Parser;
 use common::bus::{Bus, install_shutdown_handler, shutdown_requested};
 use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::Scenario;
 use common::image_io::write_grey_png;
-use common::msg::{ImageFrame, JointState, Joints, process_state};
+use common::msg::{ImageFrame, InjectedFault, JointState, Joints, process_state};
 use common::reference::{REFERENCE_CAPTURE_FILE, REFERENCE_IMAGE_FILE, ReferenceCapture};
 use common::robot::ArmModel;
-use common::timing::{now_ns, sleep_until_ns};
+use common::timing::{now_ns, run_start_ns, sleep_until_ns};
 use nalgebra::{Isometry3, Point3};
-use sim::render::Renderer;
+use sim::render::{FrameInput, Renderer, Scene};
 
 /// Longest wait for the joint state that brackets an exposure.
 const JOINT_STATE_WAIT: Duration = Duration::from_millis(5);
@@ -44,21 +47,38 @@ struct World {
     true_b_t_o: Isometry3<f64>,
     points: Vec<Point3<f64>>,
     renderer: Renderer,
+    events: WorldEvents,
 }
 
 fn world(scenario: &Scenario) -> World {
     let fail = |e: String| -> ! { fatal("camera", e) };
     let truth = &scenario.truth;
+    // The TRUE obstacles: the model's unless the scenario says where the real ones are.
+    let geometry = truth
+        .collision
+        .as_ref()
+        .unwrap_or(&scenario.model.collision);
+    let scene = Scene::from_collision(geometry, &truth.render).unwrap_or_else(|e| fail(e));
+    let true_b_t_o = truth.object_pose.to_isometry().unwrap_or_else(|e| fail(e));
+    let points: Vec<Point3<f64>> = truth
+        .object_points_m
+        .iter()
+        .map(|p| Point3::from(*p))
+        .collect();
     World {
         arm: ArmModel::crs_a465(),
         true_e_t_c: truth.e_t_c.to_isometry().unwrap_or_else(|e| fail(e)),
-        true_b_t_o: truth.object_pose.to_isometry().unwrap_or_else(|e| fail(e)),
-        points: truth
-            .object_points_m
-            .iter()
-            .map(|p| Point3::from(*p))
-            .collect(),
-        renderer: Renderer::new(&truth.camera, &truth.render).unwrap_or_else(|e| fail(e)),
+        true_b_t_o,
+        renderer: Renderer::with_scene(&truth.camera, &truth.render, scene)
+            .unwrap_or_else(|e| fail(e)),
+        events: WorldEvents::new(
+            true_b_t_o,
+            truth.object_motion.as_ref(),
+            &truth.faults,
+            points.len(),
+            truth.render.frame_rate_hz,
+        ),
+        points,
     }
 }
 
@@ -129,6 +149,10 @@ fn stream(args: &Args, scenario: &Scenario, w: &mut World) {
     let bus = Bus::open(&args.common.ns, "camera").unwrap_or_else(|e| fail(&e));
     let states = bus.subscriber::<JointState>().unwrap_or_else(|e| fail(&e));
     let frames = bus.publisher::<ImageFrame>().unwrap_or_else(|e| fail(&e));
+    let injected = bus
+        .publisher::<InjectedFault>()
+        .unwrap_or_else(|e| fail(&e));
+    let run_start = run_start_ns(now_ns()).unwrap_or_else(|e| fail(&e));
     let rate_hz = scenario.truth.render.frame_rate_hz;
     let mut clock = FrameClock::new(rate_hz, now_ns());
     let mut status = bus
@@ -150,6 +174,22 @@ fn stream(args: &Args, scenario: &Scenario, w: &mut World) {
         let late_frames = clock.advance(woke);
         if late_frames > 0 {
             status.record_overrun();
+        }
+        let plan = w.events.frame(exposure_ns, run_start, w.points.len());
+        if plan.has_fault() {
+            let reported = injected.publish_with(exposure_ns, |m| {
+                m.frame_index = plan.frame_index;
+                m.dropped = u32::from(plan.dropped);
+                m.hidden_features = plan.hidden_count() as u32;
+                m.delay_ns = plan.delay_ns;
+            });
+            if let Err(e) = reported {
+                status.record_error(&e.to_string());
+            }
+        }
+        if plan.dropped {
+            let _ = status.tick();
+            continue;
         }
         // The exposure's joint state: wait briefly for the 1 kHz sample
         // after the exposure so the interpolation brackets it.
@@ -175,8 +215,19 @@ fn stream(args: &Args, scenario: &Scenario, w: &mut World) {
             f.q_at_exposure_rad = q;
             f.qd_at_exposure_rad_s = qd;
             let out = &mut f.pixels[..width as usize * height as usize];
-            if let Err(e) = w.renderer.render(&b_t_c, &w.true_b_t_o, &w.points, out) {
+            let frame = FrameInput {
+                b_t_c: &b_t_c,
+                b_t_o: &plan.b_t_o,
+                object_points_o: &w.points,
+                hidden: &plan.hidden,
+                time_s: plan.t_s,
+            };
+            if let Err(e) = w.renderer.render_frame(&frame, out) {
                 render_error = Some(e.to_string());
+            }
+            // A delay spike: the frame leaves the camera late.
+            if plan.delay_ns > 0 {
+                sleep_until_ns(now_ns() + plan.delay_ns);
             }
         });
         if let Some(e) = render_error.or_else(|| published.err().map(|e| e.to_string())) {

@@ -15,11 +15,12 @@ use common::msg::{
     JOINTS, JointCommand, JointState, Joints, Pose, SimTruth, joint_status, process_state,
 };
 use common::robot::ArmModel;
-use common::timing::{now_ns, sleep_until_ns, try_enable_realtime};
+use common::timing::{now_ns, run_start_ns, sleep_until_ns, try_enable_realtime};
 use joint_server::commander::Commander;
 use joint_server::encoders::{ENCODER_FILE, EncoderReading, EncoderWriter, read_encoders};
 use joint_server::{Interpolator, Limits, State};
 use sim::clearance::TrueClearance;
+use sim::motion::pose_at;
 use sim::plant::{DriveParams, PidGains, Plant};
 
 /// Longest time the shutdown brake may take before the process exits anyway, s.
@@ -159,6 +160,8 @@ fn main() {
         .object_pose
         .to_isometry()
         .unwrap_or_else(|e| fatal("joint-server", e));
+    let object_motion = scenario.truth.object_motion.as_ref();
+    let run_start = run_start_ns(now_ns()).unwrap_or_else(|e| fatal("joint-server", e));
     let arm = ArmModel::crs_a465();
     // The TRUE geometry (sim side): the model's obstacles unless the scenario
     // says where the real ones are.
@@ -346,10 +349,13 @@ fn main() {
         if status.cycles().is_multiple_of(truth_every) {
             // The simulated world is the sim side's to publish; controllers never read it.
             let b_t_c = arm.camera_pose(&q, &true_e_t_c);
+            // The object moves on the run clock ([truth.object_motion]).
+            let t_s = now.saturating_sub(run_start) as f64 * 1e-9;
+            let b_t_o = pose_at(&true_b_t_o, object_motion, t_s);
             let published = truth_pub.publish_with(0, |t| {
                 t.q_rad = q;
                 t.b_t_c = Pose::from_isometry(&b_t_c);
-                t.b_t_o = Pose::from_isometry(&true_b_t_o);
+                t.b_t_o = Pose::from_isometry(&b_t_o);
                 // 0 when touching or penetrating: a collision.
                 t.clearance_m = true_clearance.distance(&q);
             });

@@ -15,13 +15,14 @@ pub const FLUSH_INTERVAL_NS: u64 = 250_000_000;
 /// Processes whose `status/<process>` heartbeats are recorded by default.
 pub const DEFAULT_STATUS_OF: &str = "joint-server,camera,tracker,observer,dcc,planner,mpc,ibvs";
 
-/// Largest number of status topics: the WaitSet wrapper takes 64 inputs and
-/// eight are the data topics.
+/// Largest number of status topics: 64 subscriptions in all (the bound of
+/// `common::bus::Waiter`, kept although the recorder drains on a schedule),
+/// less the [`DATA_TOPICS`].
 pub const MAX_STATUS_TOPICS: usize = 64 - DATA_TOPICS.len();
 
 /// The data topics of docs/DESIGN.md §3 (topics) the recorder subscribes to (all but the
-/// request-response pair), in the order its WaitSet attaches them.
-pub const DATA_TOPICS: [&str; 8] = [
+/// request-response pair), in the order `main.rs` drains them.
+pub const DATA_TOPICS: [&str; 9] = [
     topic::JOINT_STATE,
     topic::JOINT_COMMAND,
     topic::IMAGE,
@@ -30,6 +31,7 @@ pub const DATA_TOPICS: [&str; 8] = [
     topic::CONTROL_STATUS,
     topic::SIM_TRUTH,
     topic::PLANNED_PATH,
+    topic::INJECTED_FAULT,
 ];
 
 /// Every topic recorded: the data topics, then `status/<process>` per process.

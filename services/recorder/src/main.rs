@@ -15,8 +15,8 @@ use common::bus::{Bus, Message, Subscriber, install_shutdown_handler, shutdown_r
 use common::cli::{CommonArgs, fatal, init_logging};
 use common::config::Scenario;
 use common::msg::{
-    ControlStatus, Features, ImageFrame, JointCommand, JointState, PlannedPath, PoseEstimate,
-    SimTruth, Status, process_state,
+    ControlStatus, Features, ImageFrame, InjectedFault, JointCommand, JointState, PlannedPath,
+    PoseEstimate, SimTruth, Status, process_state,
 };
 use common::record::{ImageMeta, Payload, RecordHeader, seq_table};
 use common::timing::{now_ns, sleep_until_ns};
@@ -78,6 +78,9 @@ fn main() {
         .unwrap_or_else(|e| fail(&e));
     let truth = bus.subscriber::<SimTruth>().unwrap_or_else(|e| fail(&e));
     let path = bus.subscriber::<PlannedPath>().unwrap_or_else(|e| fail(&e));
+    let faults = bus
+        .subscriber::<InjectedFault>()
+        .unwrap_or_else(|e| fail(&e));
     let statuses: Vec<(String, Subscriber<Status>)> = args
         .status_of
         .iter()
@@ -148,6 +151,7 @@ fn main() {
             }),
             drain(&truth, &mut sink, |m| Payload::SimTruth(*m)),
             drain(&path, &mut sink, |m| Payload::PlannedPath(Box::new(*m))),
+            drain(&faults, &mut sink, |m| Payload::InjectedFault(*m)),
         ];
         for (process, sub) in &statuses {
             let result = drain(sub, &mut sink, |m| Payload::Status {

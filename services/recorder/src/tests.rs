@@ -1,6 +1,6 @@
 use std::path::PathBuf;
 
-use common::msg::{Header, JointCommand, JointState, SimTruth};
+use common::msg::{Header, InjectedFault, JointCommand, JointState, SimTruth};
 use common::record::{Payload, Record, RecordHeader, SeqEvent, TopicSeqStats};
 
 use super::*;
@@ -30,14 +30,16 @@ fn header(status_of: &[&str]) -> RecordHeader {
 #[test]
 fn topics_are_the_contract_minus_the_rpc_plus_one_status_per_process() {
     let topics = recorded_topics(&["mpc".into(), "dcc".into()]);
-    assert_eq!(topics.len(), 10);
+    assert_eq!(topics.len(), 11);
     assert_eq!(topics[0], "robot/joint_state");
     assert!(topics.contains(&"sim/truth".to_string()));
     assert!(topics.contains(&"control/status".to_string()));
     assert!(topics.contains(&"planning/path".to_string()));
+    assert!(topics.contains(&"sim/faults".to_string()));
     assert!(!topics.iter().any(|t| t.starts_with("safety/")));
     assert!(!topics.contains(&"planning/plan/request".to_string()));
-    assert_eq!(&topics[8..], ["status/mpc", "status/dcc"]);
+    assert_eq!(&topics[DATA_TOPICS.len()..], ["status/mpc", "status/dcc"]);
+    assert_eq!(MAX_STATUS_TOPICS + DATA_TOPICS.len(), 64);
     assert_eq!(
         DEFAULT_STATUS_OF.split(',').count(),
         8,
@@ -95,7 +97,7 @@ fn recording_writes_frames_reports_gaps_and_restarts() {
     assert_eq!((g.messages, g.gaps, g.missing, g.restarts), (5, 1, 2, 1));
     let record = Record::open(&path).expect("open");
     assert_eq!(record.frames.len(), 6);
-    assert_eq!(record.header.topics.len(), 9);
+    assert_eq!(record.header.topics.len(), DATA_TOPICS.len() + 1);
 }
 
 #[test]
@@ -154,4 +156,34 @@ fn a_restarted_recorder_continues_only_a_record_of_its_own_namespace() {
     let other = Recording::resume(&path, "another-ns", &h.topics, 4);
     let e = other.err().expect("refused");
     assert!(e.contains("another-ns") && e.contains("--out"), "{e}");
+}
+
+#[test]
+fn injected_faults_are_recorded_on_their_sim_side_topic() {
+    let path = temp_file("faults");
+    let mut rec = Recording::create(&path, &header(&[]), 0).expect("create");
+    for seq in [1u64, 2, 4] {
+        let fault = InjectedFault {
+            header: Header {
+                seq,
+                origin_ns: 33_000_000 * seq,
+                ..Default::default()
+            },
+            frame_index: seq,
+            hidden_features: 2,
+            ..Default::default()
+        };
+        rec.record(seq, Payload::InjectedFault(fault))
+            .expect("record");
+    }
+    let stats = rec.finish().expect("finish");
+    let g = stats.get("sim/faults").expect("listed");
+    assert_eq!((g.messages, g.gaps, g.missing), (3, 1, 1));
+    let record = Record::open(&path).expect("open");
+    let frames: Vec<u64> = record
+        .injected_faults()
+        .map(|(_, f)| f.frame_index)
+        .collect();
+    assert_eq!(frames, [1, 2, 4]);
+    assert_eq!(record.counts_by_topic().get("sim/faults"), Some(&3));
 }

@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use common::config::Scenario;
+use common::record::motion_truth::ObjectMotionTruth;
 use common::record::{RECORD_FILE, Record, SUMMARY_FILE, summarize_run_dir};
 use common::reference::{REFERENCE_FEATURES_FILE, ReferenceFeatures};
 
@@ -24,6 +25,8 @@ pub struct RunData {
     pub t0_ns: u64,
     /// The `planning/path` plans followed, in order (empty without any).
     pub planned: Vec<PlannedMotion>,
+    /// The true object twist from `sim/truth` and when the object moved.
+    pub object_motion: ObjectMotionTruth,
 }
 
 impl RunData {
@@ -71,6 +74,7 @@ impl RunData {
             |ns| t_rel(ns, t0_ns),
             &mut notes,
         );
+        let object_motion = ObjectMotionTruth::of_record(&record);
         Ok(RunData {
             dir: dir.to_path_buf(),
             record,
@@ -80,6 +84,7 @@ impl RunData {
             notes,
             t0_ns,
             planned,
+            object_motion,
         })
     }
 

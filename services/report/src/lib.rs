@@ -3,7 +3,9 @@
 //! [`RunData::load`] reads the record, scenario, reference features and
 //! summary; each plot is a function drawing on any plotters backend, rendered
 //! by [`render!`] as PNG and SVG; [`write_report`] writes them all and
-//! `index.html`.
+//! `index.html`. [`PLOTS`] are drawn for every run; the object velocity
+//! ([`object_velocity::OBJECT_VELOCITY_PLOT`]) only when the true object
+//! moved. [`resummarize::rewrite_summary`] recomputes `summary.json`.
 
 pub mod campaign;
 pub mod data;
@@ -12,8 +14,10 @@ pub mod html;
 pub mod image_paths;
 pub mod joint_bounds;
 pub mod latency;
+pub mod object_velocity;
 pub mod planned;
 pub mod pose;
+pub mod resummarize;
 pub mod series;
 pub mod spatial;
 
@@ -42,6 +46,20 @@ pub const PLOTS: [(&str, &str, u32, u32); 7] = [
     ("latency", "Latency", 1200, 1200),
 ];
 
+/// The figures of `run`: [`PLOTS`], and the object velocity after the pose
+/// estimate when the true object moved.
+pub fn plots_for(run: &RunData) -> Vec<(&'static str, &'static str, u32, u32)> {
+    let mut plots = PLOTS.to_vec();
+    if object_velocity::applies(run) {
+        let at = plots
+            .iter()
+            .position(|p| p.0 == "pose_estimate")
+            .map_or(plots.len(), |i| i + 1);
+        plots.insert(at, object_velocity::OBJECT_VELOCITY_PLOT);
+    }
+    plots
+}
+
 /// Name of the HTML page.
 pub const INDEX_FILE: &str = "index.html";
 
@@ -53,7 +71,7 @@ pub fn write_report(run: &mut RunData) -> Result<Vec<PathBuf>, String> {
     let dir = run.dir.clone();
     let mut files = Vec::new();
     let mut shown = Vec::new();
-    for (stem, title, w, h) in PLOTS {
+    for (stem, title, w, h) in plots_for(run) {
         let r = {
             let run: &RunData = run;
             match stem {
@@ -65,6 +83,9 @@ pub fn write_report(run: &mut RunData) -> Result<Vec<PathBuf>, String> {
                 "velocities" => render!(dir, stem, (w, h), series::velocities, run),
                 "error_clearance" => render!(dir, stem, (w, h), series::error_clearance, run),
                 "pose_estimate" => render!(dir, stem, (w, h), pose::pose_estimate, run),
+                "object_velocity" => {
+                    render!(dir, stem, (w, h), object_velocity::object_velocity, run)
+                }
                 _ => render!(dir, stem, (w, h), latency::latency, run),
             }
         };

@@ -19,6 +19,10 @@ struct Args {
     /// Campaign directory holding campaign.json: writes campaign.png/.svg.
     #[arg(long, value_name = "DIR")]
     campaign: Option<PathBuf>,
+    /// Recompute RUN_DIR/summary.json from the record first (keeping the
+    /// launcher's process_restarts), then draw.
+    #[arg(long, conflicts_with = "campaign")]
+    summary: bool,
     /// Print nothing on success.
     #[arg(short, long)]
     quiet: bool,
@@ -46,6 +50,16 @@ fn main() -> ExitCode {
         eprintln!("report: expected a run directory or --campaign DIR");
         return ExitCode::from(2);
     };
+    if args.summary {
+        match report::resummarize::rewrite_summary(&run_dir) {
+            Ok(path) if !args.quiet => println!("report: wrote {}", path.display()),
+            Ok(_) => {}
+            Err(e) => {
+                eprintln!("report: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    }
     match report::report_run_dir(&run_dir) {
         Ok(files) => {
             if !args.quiet {

@@ -38,6 +38,7 @@ mod centroid;
 mod components;
 mod error;
 mod measure;
+mod occlusion;
 mod pose_fit;
 mod predict;
 mod search;

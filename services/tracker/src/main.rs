@@ -229,6 +229,13 @@ fn stream(args: &Args, scenario: &Scenario, model: &Model) {
             status.record_cycle(woke.saturating_sub(frame.header.origin_ns), now_ns() - woke);
         }
     }
+    if let Some(t) = &tracker {
+        tracing::info!(
+            loss_events = t.loss_events(),
+            "features went from valid to invalid {} times",
+            t.loss_events()
+        );
+    }
     status.set_state(process_state::FINISHED);
     let _ = status.publish_now();
 }

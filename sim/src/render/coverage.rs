@@ -15,6 +15,21 @@ use nalgebra::Vector3;
 use super::disc::{DiscView, PixelBox};
 use super::rays::PixelRays;
 
+/// A disc pixel is hidden by a solid whose depth there is nearer than the
+/// disc's by more than this, m: a disc lying on a face (a distractor, a
+/// feature on the object's body) is never hidden by its own face, while a
+/// millimetre of hidden disc behind an edge is a fraction of a pixel at the
+/// working distances.
+pub(crate) const OCCLUSION_TOLERANCE_M: f64 = 1e-3;
+
+/// The image being drawn: grey levels (row-major, `width` px per row) and
+/// the depth of the nearest solid per pixel (`None`: no solids).
+pub(crate) struct Canvas<'a> {
+    pub(crate) radiance: &'a mut [f32],
+    pub(crate) width: usize,
+    pub(crate) solid_depth_m: Option<&'a [f32]>,
+}
+
 /// Reusable per-frame memory: two rows of pixel-corner hits.
 #[derive(Debug, Clone)]
 pub(crate) struct CoverageScratch {
@@ -36,9 +51,9 @@ impl CoverageScratch {
     }
 }
 
-/// Blends `disc_grey` over `radiance` (row-major, `width` px per row) with
-/// each pixel's coverage inside `pixels`; returns whether any pixel was
-/// touched.
+/// Blends `disc_grey` over the canvas with each pixel's coverage inside
+/// `pixels`, except where a solid is nearer than the disc along the pixel's
+/// centre ray; returns whether any pixel was touched.
 ///
 /// A pixel's corners are intersected with the disc's plane first (shared
 /// between neighbours). The image of the pixel on the plane is the convex
@@ -50,8 +65,7 @@ pub(crate) fn draw_disc(
     rays: &PixelRays,
     pixels: &PixelBox,
     disc_grey: f32,
-    radiance: &mut [f32],
-    width: usize,
+    canvas: &mut Canvas<'_>,
     scratch: &mut CoverageScratch,
 ) -> bool {
     let r_m = disc.radius_m();
@@ -76,9 +90,17 @@ pub(crate) fn draw_disc(
     let mut touched = false;
     for row in pixels.row_min..=pixels.row_max {
         fill_corners(lower, row as f64 + 0.5);
-        let line = &mut radiance[row * width + pixels.col_min..=row * width + pixels.col_max];
+        let first = row * canvas.width + pixels.col_min;
+        let line = &mut canvas.radiance[first..=row * canvas.width + pixels.col_max];
         for (k, pixel) in line.iter_mut().enumerate() {
             let col = pixels.col_min + k;
+            if let Some(depth) = canvas.solid_depth_m {
+                let solid_m = f64::from(depth[first + k]);
+                let ray = rays.camera_ray(col as f64, row as f64);
+                if solid_m.is_finite() && disc.depth_along(&ray) > solid_m + OCCLUSION_TOLERANCE_M {
+                    continue;
+                }
+            }
             let quad = [upper[k], upper[k + 1], lower[k], lower[k + 1]];
             let coverage = match classify(&quad, r_m) {
                 Class::Inside => 1.0,

@@ -3,9 +3,10 @@
 //!
 //! Discs are one-sided: a feature is a mark on the object's top face (+z of
 //! the object frame), so a camera on the other side of that plane would look
-//! at it through the object and does not see it. The object's body is not
-//! modelled otherwise, and the table never hides a disc (the object lies on
-//! top of it).
+//! at it through the object and does not see it. Solids in front of a disc
+//! (the object's body, obstacles) hide it through the depth buffer
+//! (`coverage`); the table never hides a disc (the object lies on top of
+//! it). Distractors are discs of the same kind fixed on obstacle faces.
 
 use common::camera::CameraIntrinsics;
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -116,6 +117,18 @@ impl DiscView {
         (along < 0.0).then(|| ray * (self.plane_offset_m / along) - self.centre_c_m)
     }
 
+    /// Depth at which the camera-frame ray `ray` (z = 1) meets the disc's
+    /// plane, m (infinite if it does not).
+    #[inline]
+    pub(crate) fn depth_along(&self, ray: &Vector3<f64>) -> f64 {
+        let along = self.normal_c.dot(ray);
+        if along < 0.0 {
+            self.plane_offset_m / along
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// Whether the ray through one sub-sample hits the disc.
     #[inline]
     pub(crate) fn contains_ray(&self, ray: &Vector3<f64>) -> bool {
@@ -126,7 +139,7 @@ impl DiscView {
 
 /// Indices of the pixels whose span [i - 0.5, i + 0.5) meets [lo, hi],
 /// clipped to 0..len.
-fn index_range(lo: f64, hi: f64, len: usize) -> Option<(usize, usize)> {
+pub(crate) fn index_range(lo: f64, hi: f64, len: usize) -> Option<(usize, usize)> {
     let first = (lo + 0.5).floor().max(0.0);
     let last = (hi + 0.5).floor().min(len as f64 - 1.0);
     (first <= last).then_some((first as usize, last as usize))

@@ -48,6 +48,15 @@ impl PixelRays {
         )
     }
 
+    /// w . d(u, v) for the camera-frame rays d: affine in (u, v).
+    pub(crate) fn dot(&self, w: &Vector3<f64>) -> AffineScalar {
+        AffineScalar {
+            at_origin: w.dot(&self.camera_ray(0.0, 0.0)),
+            per_u: w.x * self.x_per_u,
+            per_v: w.x * self.x_per_v + w.y * self.y_per_v,
+        }
+    }
+
     /// The same rays rotated into another frame (the base frame, for the
     /// table): d(u, v) = origin + u per_u + v per_v, still affine.
     pub(crate) fn rotated(&self, rotation: &UnitQuaternion<f64>) -> AffineRays {
@@ -57,6 +66,21 @@ impl PixelRays {
             per_u: r * Vector3::new(self.x_per_u, 0.0, 0.0),
             per_v: r * Vector3::new(self.x_per_v, self.y_per_v, 0.0),
         }
+    }
+}
+
+/// s(u, v) = at_origin + u per_u + v per_v.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct AffineScalar {
+    pub(crate) at_origin: f64,
+    pub(crate) per_u: f64,
+    pub(crate) per_v: f64,
+}
+
+impl AffineScalar {
+    #[cfg(test)]
+    pub(crate) fn at(&self, u_px: f64, v_px: f64) -> f64 {
+        self.at_origin + u_px * self.per_u + v_px * self.per_v
     }
 }
 
@@ -92,6 +116,8 @@ mod tests {
             let [x, y] = camera.normalized_from_pixel(uv);
             let ray = rays.camera_ray(uv[0], uv[1]);
             assert!((ray - Vector3::new(x, y, 1.0)).amax() < 1e-12, "{uv:?}");
+            let w = Vector3::new(0.3, -1.2, 0.7);
+            assert!((rays.dot(&w).at(uv[0], uv[1]) - w.dot(&ray)).abs() < 1e-12);
             let expected = rotation * ray;
             let affine = rotated.origin + uv[0] * rotated.per_u + uv[1] * rotated.per_v;
             assert!((affine - expected).amax() < 1e-12, "{uv:?}");

@@ -53,12 +53,13 @@ impl Sensor {
         }
     }
 
-    /// Writes the 8-bit image of `radiance` into `out` (same length, rows
-    /// of the width given to `new`).
-    pub(crate) fn expose(&mut self, radiance: &[f32], out: &mut [u8]) {
+    /// Writes the 8-bit image of `radiance` times the lighting `gain` into
+    /// `out` (same length, rows of the width given to `new`): the gain
+    /// scales the light reaching the sensor, the noise is added after it.
+    pub(crate) fn expose(&mut self, radiance: &[f32], gain: f32, out: &mut [u8]) {
         if self.quantiles_grey.is_empty() {
             for (o, r) in out.iter_mut().zip(radiance) {
-                *o = quantise(*r);
+                *o = quantise(r * gain);
             }
             return;
         }
@@ -71,7 +72,7 @@ impl Sensor {
                 }
             }
             for ((o, r), n) in out_row.iter_mut().zip(radiance_row).zip(&self.row) {
-                *o = quantise(r + n);
+                *o = quantise(r * gain + n);
             }
         }
     }

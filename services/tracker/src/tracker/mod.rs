@@ -14,6 +14,7 @@ use common::config::TrackerConfig;
 
 use crate::image::ImageView;
 use crate::measure::Rules;
+use crate::occlusion::AreaScreen;
 use crate::predict::{carried, follow_half_px, search_half_px, updated_velocity};
 use crate::search::{Outcome, Request, Search};
 
@@ -49,6 +50,9 @@ struct Track {
     snapshot: Vec<Option<[f64; 2]>>,
     /// Got a blob in this frame (and whether it was whole).
     served: Option<bool>,
+    /// Expected whole area before this frame's common scale, px^2 (0 = not
+    /// yet measured): the partial-occlusion test (`occlusion`).
+    reference_area_px: f64,
     /// This frame's search centre while it has no blob: reported as its
     /// position if none is found (the previous position stays until then,
     /// for the velocity).
@@ -67,6 +71,12 @@ pub struct Tracker {
     seen: Vec<Option<[f64; 2]>>,
     requests: Vec<Request>,
     outcomes: Vec<(usize, Outcome)>,
+    /// Valid -> invalid transitions of any feature since the start, and the
+    /// validity before this frame (reused buffer).
+    loss_events: u64,
+    was_valid: Vec<bool>,
+    /// The partial-occlusion test's common area scale.
+    areas: AreaScreen,
 }
 
 impl Tracker {
@@ -77,6 +87,13 @@ impl Tracker {
 
     pub fn config(&self) -> &TrackerConfig {
         &self.config
+    }
+
+    /// How many times a feature went from valid to invalid since the
+    /// tracker started (the same count as the summary's
+    /// `features_lost_by_tracker` takes from `vision/features`).
+    pub fn loss_events(&self) -> u64 {
+        self.loss_events
     }
 
     /// Tracks the features into `view`. `predictions` (index = model point,
@@ -95,6 +112,9 @@ impl Tracker {
                 .flatten()
                 .filter(|p| p[0].is_finite() && p[1].is_finite())
         };
+        let mut was_valid = std::mem::take(&mut self.was_valid);
+        was_valid.clear();
+        was_valid.extend(self.features.iter().map(|f| f.valid));
         self.search.begin_frame();
         for t in &mut self.tracks {
             (t.served, t.guess_uv_px) = (None, None);
@@ -111,6 +131,9 @@ impl Tracker {
             }
         }
         self.settle(view, None);
+        let tracks = &self.tracks;
+        self.areas
+            .begin_frame(&self.outcomes, |i| tracks[i].reference_area_px);
         self.apply_outcomes();
         for i in 0..self.features.len() {
             if self.tracks[i].served.is_none() {
@@ -122,6 +145,9 @@ impl Tracker {
         for i in 0..self.features.len() {
             self.finish_frame(i, caller(i));
         }
+        let lost = self.features.iter().zip(&was_valid);
+        self.loss_events += lost.filter(|(f, was)| **was && !f.valid).count() as u64;
+        self.was_valid = was_valid;
         self.seen.clear();
         let found = self.tracks.iter().zip(&self.features);
         self.seen
@@ -248,6 +274,9 @@ impl Tracker {
     }
 
     fn apply_outcomes(&mut self) {
+        let tracks = &self.tracks;
+        self.areas
+            .screen(&mut self.outcomes, |i| tracks[i].reference_area_px);
         let gain = self.config.velocity_gain;
         for (i, outcome) in self.outcomes.drain(..) {
             let (f, t) = (&mut self.features[i], &mut self.tracks[i]);
@@ -279,6 +308,8 @@ impl Tracker {
     fn finish_frame(&mut self, i: usize, caller_now: Option<[f64; 2]>) {
         let t = &mut self.tracks[i];
         let f = &mut self.features[i];
+        let whole = (t.served == Some(true)).then_some(f.area_px);
+        t.reference_area_px = self.areas.next_reference(t.reference_area_px, whole);
         match t.served {
             Some(whole) => {
                 t.missing = 0;

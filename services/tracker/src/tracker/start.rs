@@ -13,6 +13,7 @@ use crate::error::CorrespondenceError;
 use crate::image::ImageView;
 use crate::measure::Rules;
 use crate::model_correspondence::correspond_to_model;
+use crate::occlusion::AreaScreen;
 use crate::rough_view::RoughView;
 use crate::search::Search;
 
@@ -218,6 +219,7 @@ impl Tracker {
             caller_uv_px: None,
             snapshot: vec![None; model_points],
             served: None,
+            reference_area_px: 0.0,
             guess_uv_px: None,
         };
         Tracker {
@@ -229,6 +231,9 @@ impl Tracker {
             seen: vec![None; model_points],
             requests: Vec::new(),
             outcomes: Vec::new(),
+            loss_events: 0,
+            was_valid: Vec::with_capacity(model_points),
+            areas: AreaScreen::default(),
         }
     }
 }
