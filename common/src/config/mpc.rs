@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::ConfigError;
 use super::validate::Checker;
+use crate::msg::MAX_FEATURES;
 
 /// Named tunings of the horizon and weights (`[model.mpc] tuning`).
 ///
@@ -59,8 +60,31 @@ pub struct MpcConfig {
     /// Refresh the model's bTo from the EKF each step (docs/DESIGN.md §9 (controllers)). `false` is
     /// the thesis-pure mode: rough pose + image-offset correction only.
     pub refresh_pose_from_observer: bool,
-    /// Stop commanding motion when no features arrived for this long, s.
+    /// Stop commanding motion when no features arrived for this long, s:
+    /// the tracker or camera process is gone (no `vision/features` messages,
+    /// or none with features before the first servo step). The arm is held
+    /// at rest for `mpc --input-wait-s` for it to come back.
     pub vision_timeout_s: f64,
+    /// Fewest valid features a `vision/features` message must carry to be
+    /// servoed on (partial occlusion: the law uses the valid subset); with
+    /// fewer the features count as lost (thesis 7.3.1). 1 is the rule of
+    /// earlier versions (any valid feature).
+    pub vision_min_features: u32,
+    /// Features lost while messages keep arriving: servo on the model's
+    /// prediction from the last pose estimate (coast) for up to this long
+    /// after they were last seen, s; 0 searches at once.
+    pub vision_coast_s: f64,
+    /// Share of the velocity limits the MPC may use while coasting, (0, 1].
+    pub vision_coast_velocity_scale: f64,
+    /// After the coast: halt, then retrace the recent joint path backwards
+    /// for at most this long (halt included) until features return, s; then
+    /// stop with `STOPPED_VISION_LOST`. 0 stops after the coast.
+    pub vision_search_s: f64,
+    /// Share of the velocity limits the search may use, (0, 1].
+    pub vision_search_velocity_scale: f64,
+    /// How much of the recent joint path (states at which enough features
+    /// were seen) is kept for the search to retrace, s.
+    pub vision_search_history_s: f64,
 }
 
 /// `[model.mpc]` as written: every key optional, filled from the preset.
@@ -80,6 +104,12 @@ struct MpcFile {
     convergence_hold_s: Option<f64>,
     refresh_pose_from_observer: Option<bool>,
     vision_timeout_s: Option<f64>,
+    vision_min_features: Option<u32>,
+    vision_coast_s: Option<f64>,
+    vision_coast_velocity_scale: Option<f64>,
+    vision_search_s: Option<f64>,
+    vision_search_velocity_scale: Option<f64>,
+    vision_search_history_s: Option<f64>,
 }
 
 impl TryFrom<MpcFile> for MpcConfig {
@@ -103,6 +133,18 @@ impl TryFrom<MpcFile> for MpcConfig {
                 .refresh_pose_from_observer
                 .unwrap_or(base.refresh_pose_from_observer),
             vision_timeout_s: f.vision_timeout_s.unwrap_or(base.vision_timeout_s),
+            vision_min_features: f.vision_min_features.unwrap_or(base.vision_min_features),
+            vision_coast_s: f.vision_coast_s.unwrap_or(base.vision_coast_s),
+            vision_coast_velocity_scale: f
+                .vision_coast_velocity_scale
+                .unwrap_or(base.vision_coast_velocity_scale),
+            vision_search_s: f.vision_search_s.unwrap_or(base.vision_search_s),
+            vision_search_velocity_scale: f
+                .vision_search_velocity_scale
+                .unwrap_or(base.vision_search_velocity_scale),
+            vision_search_history_s: f
+                .vision_search_history_s
+                .unwrap_or(base.vision_search_history_s),
         })
     }
 }
@@ -146,6 +188,12 @@ impl Default for MpcConfig {
             convergence_hold_s: 1.0,
             refresh_pose_from_observer: true,
             vision_timeout_s: 0.5,
+            vision_min_features: 1,
+            vision_coast_s: 1.0,
+            vision_coast_velocity_scale: 0.5,
+            vision_search_s: 5.0,
+            vision_search_velocity_scale: 0.25,
+            vision_search_history_s: 10.0,
         }
     }
 }
@@ -207,73 +255,37 @@ impl MpcConfig {
             0.0,
             60.0,
             true,
-        )
+        )?;
+        c.range(
+            &k("vision_min_features"),
+            f64::from(self.vision_min_features),
+            1.0,
+            MAX_FEATURES as f64,
+            false,
+        )?;
+        for (name, value) in [
+            ("vision_coast_s", self.vision_coast_s),
+            ("vision_search_s", self.vision_search_s),
+            ("vision_search_history_s", self.vision_search_history_s),
+        ] {
+            c.range(&k(name), value, 0.0, 600.0, false)?;
+        }
+        for (name, value) in [
+            (
+                "vision_coast_velocity_scale",
+                self.vision_coast_velocity_scale,
+            ),
+            (
+                "vision_search_velocity_scale",
+                self.vision_search_velocity_scale,
+            ),
+        ] {
+            c.range(&k(name), value, 0.0, 1.0, true)?;
+        }
+        Ok(())
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn default_is_valid_and_toml_round_trips() {
-        let d = MpcConfig::default();
-        assert!(d.validate(Path::new("x.toml"), "model.mpc").is_ok());
-        let text = "horizon_np = 10\nhorizon_nc = 1\ndt_s = 0.1\nq_weight = 1.0\n\
-            w_weight = 10000.0\nsqp_max_iterations = 3\nfov_margin_px = 20.0\n\
-            fov_slack_penalty = 1e6\nconvergence_rms_px = 0.5\nconvergence_hold_s = 1.0\n\
-            refresh_pose_from_observer = true\nvision_timeout_s = 0.5\n";
-        let parsed: MpcConfig = toml::from_str(text).expect("parses");
-        assert_eq!(parsed, d);
-        assert!(toml::from_str::<MpcConfig>(&format!("{text}bogus = 1\n")).is_err());
-        let back: MpcConfig =
-            toml::from_str(&toml::to_string(&d).expect("encodes")).expect("parses");
-        assert_eq!(back, d);
-    }
-
-    #[test]
-    fn a_named_tuning_fills_the_horizon_and_weights_and_keys_refine_it() {
-        let cavs: MpcConfig = toml::from_str("tuning = \"cavs\"\n").expect("parses");
-        assert_eq!(
-            (
-                cavs.horizon_np,
-                cavs.w_weight,
-                cavs.dt_s,
-                cavs.sqp_max_iterations
-            ),
-            (5, 100.0, 0.1, 2)
-        );
-        let refined: MpcConfig =
-            toml::from_str("tuning = \"cavs\"\nw_weight = 50.0\n").expect("parses");
-        assert_eq!((refined.horizon_np, refined.w_weight), (5, 50.0));
-        let thesis: MpcConfig = toml::from_str("").expect("parses");
-        assert_eq!(thesis, MpcConfig::default());
-        assert_eq!((thesis.horizon_np, thesis.w_weight), (10, 10_000.0));
-        let e = toml::from_str::<MpcConfig>("tuning = \"fast\"\n").expect_err("unknown");
-        assert!(
-            e.to_string().contains("expected one of cavs, thesis-6.9.1"),
-            "{e}"
-        );
-    }
-
-    #[test]
-    fn rejects_nc_above_np_and_bad_dt() {
-        let file = Path::new("x.toml");
-        let bad = MpcConfig {
-            horizon_nc: 11,
-            ..MpcConfig::default()
-        };
-        let e = bad.validate(file, "model.mpc").expect_err("nc > np");
-        assert!(format!("{e}").contains("model.mpc.horizon_nc"), "{e}");
-        let bad = MpcConfig {
-            dt_s: 0.0,
-            ..MpcConfig::default()
-        };
-        assert!(bad.validate(file, "model.mpc").is_err());
-        let bad = MpcConfig {
-            fov_slack_penalty: f64::NAN,
-            ..MpcConfig::default()
-        };
-        assert!(bad.validate(file, "model.mpc").is_err());
-    }
-}
+#[path = "mpc_tests.rs"]
+mod tests;

@@ -267,6 +267,8 @@ fn run(world: &World, v: Variant, samples_ns: &mut Vec<u64>, stats: &mut Stats) 
             desired_px: &world.desired_px,
             b_t_o: &b_t_o,
             extra_bounds: v.dcc.then_some(&dcc_box),
+            object_twist: None,
+            velocity_scale: 1.0,
             deadline_passed: None,
         };
         let t0 = Instant::now();
@@ -530,6 +532,8 @@ fn cold_steps(world: &World, horizon_np: u32) -> Vec<u64> {
         desired_px: &world.desired_px,
         b_t_o: &b_t_o,
         extra_bounds: None,
+        object_twist: None,
+        velocity_scale: 1.0,
         deadline_passed: None,
     };
     let mut samples = Vec::with_capacity(COLD_STEPS);

@@ -24,20 +24,106 @@ use mpc::{JointBox, MpcController, MpcError, StepInputs, StepOutput};
 const BOX_REACH_PAD: f64 = 1.01;
 
 /// Asks the collision service for the box around `q_rad` holding every first
-/// step the controller can plan (it answers while the step is solved).
+/// step the controller can plan at `velocity_scale` of its limits (it
+/// answers while the step is solved).
 pub fn ask_first_step_box<'c>(
     client: &'c Client<CollisionCheck>,
     controller: &MpcController,
     q_rad: &[f64; 6],
+    velocity_scale: f64,
+    origin_ns: u64,
+) -> Result<Pending<'c, CollisionCheck>, BusError> {
+    let reach = controller
+        .first_step_reach_rad()
+        .map(|r| r * velocity_scale);
+    ask_box(client, q_rad, &reach, origin_ns)
+}
+
+/// Asks for the box around `q_rad` with half-widths `reach_rad` (padded).
+fn ask_box<'c>(
+    client: &'c Client<CollisionCheck>,
+    q_rad: &[f64; 6],
+    reach_rad: &[f64; 6],
     origin_ns: u64,
 ) -> Result<Pending<'c, CollisionCheck>, BusError> {
     let request = CollisionRequest {
         q_current_rad: *q_rad,
         kind: collision_request_kind::BOX,
-        box_half_rad: controller.first_step_reach_rad().map(|r| r * BOX_REACH_PAD),
+        box_half_rad: reach_rad.map(|r| r * BOX_REACH_PAD),
         ..CollisionRequest::default()
     };
     client.send(&request, origin_ns)
+}
+
+/// How the collision service certified a move that is not an MPC plan.
+pub struct CheckedMove {
+    /// The first target, moved into the certified box if only that was free, rad.
+    pub q_target_rad: [f64; 6],
+    pub dcc_verdict: u32,
+    pub clearance_m: f64,
+    /// Time waited for the answers, ns.
+    pub dcc_ns: u64,
+}
+
+/// Certifies the first step of a joint path (`steps[0]` first) from `q_rad`
+/// the way a plan's is ([`plan`]): the box around `q_rad` reaching
+/// `reach_rad`, then if that does not hold the step the path itself as a
+/// `PLAN`; `BOUNDED` clamps the step into the box it certifies (the box is
+/// convex and holds `q_rad`, so the straight move stays in it).
+pub fn check_move(
+    client: &Client<CollisionCheck>,
+    q_rad: &[f64; 6],
+    reach_rad: &[f64; 6],
+    steps: &[[f64; 6]],
+    timeout: Duration,
+    origin_ns: u64,
+) -> Result<CheckedMove, Stop> {
+    let first = *steps.first().unwrap_or(q_rad);
+    let asked = now_ns();
+    let waited = |asked: u64| now_ns().saturating_sub(asked);
+    let boxed = ask_box(client, q_rad, reach_rad, origin_ns)
+        .and_then(|p| p.wait(timeout))
+        .map_err(|e| collision_stop(&e))?;
+    if box_holds(&boxed, &first) {
+        return Ok(CheckedMove {
+            q_target_rad: first,
+            dcc_verdict: collision_verdict::FREE,
+            clearance_m: boxed.clearance_m,
+            dcc_ns: waited(asked),
+        });
+    }
+    let mut request = CollisionRequest {
+        q_current_rad: *q_rad,
+        ..CollisionRequest::default()
+    };
+    let n = steps.len().min(MAX_PLAN_STEPS);
+    request.steps = n as u32;
+    request.plan_rad[..n].copy_from_slice(&steps[..n]);
+    let response = client
+        .call(&request, origin_ns, timeout)
+        .map_err(|e| collision_stop(&e))?;
+    let q_target_rad = match response.verdict {
+        collision_verdict::FREE => first,
+        collision_verdict::BOUNDED => core::array::from_fn(|j| {
+            first[j].clamp(response.box_min_rad[j], response.box_max_rad[j])
+        }),
+        _ => return Err(in_collision(response.clearance_m)),
+    };
+    Ok(CheckedMove {
+        q_target_rad,
+        dcc_verdict: response.verdict,
+        clearance_m: response.clearance_m,
+        dcc_ns: waited(asked),
+    })
+}
+
+fn in_collision(clearance_m: f64) -> Stop {
+    Stop::new(
+        control_state::STOPPED_COLLISION,
+        format!(
+            "model clearance {clearance_m:.4} m is within the safety margin: the arm must not move"
+        ),
+    )
 }
 
 /// Whether `response` certified a box that holds `q`.
@@ -165,13 +251,7 @@ pub fn plan(
                 joint_box: Some(joint_box),
             })
         }
-        _ => Err(Stop::new(
-            control_state::STOPPED_COLLISION,
-            format!(
-                "model clearance {:.4} m is within the safety margin: the arm must not move",
-                response.clearance_m
-            ),
-        )),
+        _ => Err(in_collision(response.clearance_m)),
     }
 }
 

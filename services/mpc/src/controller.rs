@@ -11,6 +11,7 @@ use crate::elastic::Seed;
 use crate::error::MpcError;
 use crate::finish::rms_px;
 use crate::horizon::Horizon;
+use crate::object_motion::ObjectTwist;
 use crate::prediction::PredictionModel;
 use crate::qp::{self, HardBounds};
 
@@ -30,8 +31,15 @@ pub struct StepInputs<'a> {
     pub measured_px: &'a [Option<[f64; 2]>],
     /// p_d per model point, px.
     pub desired_px: &'a [[f64; 2]],
-    /// The model's bTo: refreshed from the observer, or the rough pose.
+    /// The model's bTo at q_k's time: refreshed from the observer, or the
+    /// rough pose.
     pub b_t_o: &'a Isometry3<f64>,
+    /// The object's estimated twist, held over the horizon (thesis 4.3);
+    /// `None` predicts a still object.
+    pub object_twist: Option<ObjectTwist>,
+    /// Share of the velocity limits this step may use, (0, 1] (1 when
+    /// servoing; less while coasting on a prediction).
+    pub velocity_scale: f64,
     /// Optional extra box for every q(i|k) (DCC, eq. 6.62).
     pub extra_bounds: Option<&'a JointBox>,
     /// Time budget: returns true once no further SQP iteration may start.
@@ -130,6 +138,11 @@ impl MpcController {
         self.qd_max_rad_s.map(|v| v * self.horizon.dt_s())
     }
 
+    /// The velocity limits in force (before a step's `velocity_scale`), rad/s.
+    pub fn qd_max_rad_s(&self) -> JointVector {
+        self.qd_max_rad_s
+    }
+
     /// Forget the previous plan (no warm start at the next step).
     pub fn reset(&mut self) {
         self.previous = None;
@@ -152,7 +165,13 @@ impl MpcController {
         if !inputs.desired_px.iter().all(finite) {
             return Err(MpcError::NonFinite("desired_px"));
         }
-        let bounds = self.hard_bounds(inputs.extra_bounds);
+        let scale = inputs.velocity_scale;
+        if !(scale > 0.0 && scale <= 1.0) {
+            return Err(MpcError::InvalidConfig(format!(
+                "velocity_scale {scale} is outside (0, 1]"
+            )));
+        }
+        let bounds = self.hard_bounds(inputs.extra_bounds, scale);
         if let Some(joint) = (0..6).find(|&r| {
             !(q_k[r] >= bounds.q_lo_rad[r] - FEAS_TOL && q_k[r] <= bounds.q_hi_rad[r] + FEAS_TOL)
         }) {
@@ -172,10 +191,11 @@ impl MpcController {
             .collect();
         let rms = rms_px(inputs.measured_px, inputs.desired_px).ok_or(MpcError::NoFeatures)?;
         let margin = self.config.fov_margin_px;
-        let problem = StepProblem {
+        let mut problem = StepProblem {
             horizon: &self.horizon,
             model: &self.model,
             b_t_o: inputs.b_t_o,
+            object_twist: inputs.object_twist,
             q_k,
             target_px,
             q_weight: self.config.q_weight,
@@ -192,7 +212,20 @@ impl MpcController {
         // with trace level off each costs one cached interest check.
         let (mut x, mut eval) = {
             let _s = tracing::trace_span!("mpc.start").entered();
-            self.start(&problem, &bounds, &p_qk)
+            let hold = match problem.evaluate_hold(&p_qk) {
+                Some(hold) => hold,
+                None => {
+                    // The extrapolated object would pass behind the camera
+                    // within the horizon (a twist far off, or the object
+                    // really leaving): predict it still, as without an
+                    // estimate, rather than give up the step.
+                    problem.object_twist = None;
+                    problem
+                        .evaluate_hold(&p_qk)
+                        .ok_or(MpcError::ModelPointBehindCamera)?
+                }
+            };
+            self.start(&problem, &bounds, hold)
         };
         let mut iterations = 0;
         for it in 0..self.config.sqp_max_iterations {
@@ -240,12 +273,12 @@ impl MpcController {
         Ok(out)
     }
 
-    fn hard_bounds(&self, extra: Option<&JointBox>) -> HardBounds {
+    fn hard_bounds(&self, extra: Option<&JointBox>, velocity_scale: f64) -> HardBounds {
         let lim = self.model.arm.limits();
         let mut b = HardBounds {
             q_lo_rad: lim.q_min_rad,
             q_hi_rad: lim.q_max_rad,
-            qd_max_rad_s: self.qd_max_rad_s,
+            qd_max_rad_s: self.qd_max_rad_s.map(|v| v * velocity_scale),
         };
         if let Some(e) = extra {
             for r in 0..6 {
@@ -256,16 +289,15 @@ impl MpcController {
         b
     }
 
-    /// The better (by merit) of holding still and the shifted previous plan,
-    /// if that satisfies the hard bounds; `p_qk` = p(q_k).
+    /// The better (by merit) of holding still (`hold_eval`) and the shifted
+    /// previous plan, if that satisfies the hard bounds.
     fn start(
         &self,
         problem: &StepProblem<'_>,
         b: &HardBounds,
-        p_qk: &[[f64; 2]],
+        hold_eval: Evaluation,
     ) -> (Vec<JointVector>, Evaluation) {
         let hold = vec![problem.q_k; self.horizon.nc()];
-        let hold_eval = problem.evaluate_hold(p_qk);
         let warm = self
             .previous
             .as_ref()

@@ -13,6 +13,7 @@ use common::robot::JointVector;
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix6, Vector6};
 
 use crate::horizon::Horizon;
+use crate::object_motion::ObjectTwist;
 use crate::prediction::{FeatureJacobians, PredictionModel};
 
 /// Image rectangle the features must stay in, margin applied, px (6.18, 6.19).
@@ -41,8 +42,11 @@ impl FovBox {
 pub struct StepProblem<'a> {
     pub horizon: &'a Horizon,
     pub model: &'a PredictionModel,
-    /// The model's object pose bTo (rough or refreshed).
+    /// The model's object pose bTo (rough or refreshed) at q_k's time.
     pub b_t_o: &'a Isometry3<f64>,
+    /// The object's estimated twist, held over the horizon: step i sees the
+    /// object i dt later (thesis 4.3); `None` for a still object.
+    pub object_twist: Option<ObjectTwist>,
     /// q_k = q(0|k) (eq. 6.33).
     pub q_k: JointVector,
     /// Per feature p_d - (p_k - p(q_k)), so eps(i|k) = p(q(i|k)) - target;
@@ -94,6 +98,14 @@ impl StepProblem<'_> {
         6 * self.horizon.nc()
     }
 
+    /// bTo at prediction step i (i dt after q_k's time).
+    pub fn b_t_o_at(&self, i: usize) -> Isometry3<f64> {
+        match &self.object_twist {
+            None => *self.b_t_o,
+            Some(t) => t.advance(self.b_t_o, i as f64 * self.horizon.dt_s()),
+        }
+    }
+
     /// The nonlinear terms at x (C(x) and the line-search merit of the
     /// elastic problem), `None` if a model point leaves the front
     /// of the camera.
@@ -101,22 +113,26 @@ impl StepProblem<'_> {
         let positions = self.horizon.positions(&self.q_k, x);
         let features = positions
             .iter()
-            .map(|q| self.model.features(q, self.b_t_o))
+            .enumerate()
+            .map(|(step, q)| self.model.features(q, &self.b_t_o_at(step + 1)))
             .collect::<Option<Vec<_>>>()?;
         let velocities = self.horizon.velocities(&self.q_k, x);
         Some(self.evaluation(positions, velocities, features))
     }
 
     /// [`Self::evaluate`] of holding still, x = (q_k, .., q_k), from
-    /// p(q_k): every predicted step sees it and nothing moves, so no
-    /// kinematics is needed.
-    pub fn evaluate_hold(&self, p_qk: &[[f64; 2]]) -> Evaluation {
+    /// p(q_k): with a still object every predicted step sees it and nothing
+    /// moves, so no kinematics is needed; a moving object is projected per
+    /// step from q_k (`None` if a point leaves the front of the camera).
+    pub fn evaluate_hold(&self, p_qk: &[[f64; 2]]) -> Option<Evaluation> {
         let np = self.horizon.np();
-        self.evaluation(
-            vec![self.q_k; np],
-            vec![[0.0; 6]; np],
-            vec![p_qk.to_vec(); np],
-        )
+        let features = match self.object_twist {
+            None => vec![p_qk.to_vec(); np],
+            Some(_) => (1..=np)
+                .map(|i| self.model.features(&self.q_k, &self.b_t_o_at(i)))
+                .collect::<Option<Vec<_>>>()?,
+        };
+        Some(self.evaluation(vec![self.q_k; np], vec![[0.0; 6]; np], features))
     }
 
     fn evaluation(
@@ -162,7 +178,11 @@ impl StepProblem<'_> {
         let mut hessian = DMatrix::zeros(n, n);
         let mut features = Vec::with_capacity(h.np());
         for (step, q) in positions.iter().enumerate() {
-            let f = self.model.features_and_jacobians(q, self.b_t_o)?;
+            // bTo does not depend on q: the moving object changes where the
+            // Jacobian is taken, not its form.
+            let f = self
+                .model
+                .features_and_jacobians(q, &self.b_t_o_at(step + 1))?;
             // A = sum_j J_j^T Q J_j, b = sum_j J_j^T Q eps_j at this step.
             let mut a = Matrix6::zeros();
             let mut b = Vector6::zeros();

@@ -5,15 +5,22 @@
 //! checked by the collision service (`{ns}/safety/collision`) and re-solved
 //! inside its box when not certified (eq. 6.62), then one
 //! `{ns}/robot/joint_command` to reach q(1|k) in dt, carrying the features'
-//! `origin_ns`, and one `{ns}/control/status`. Stops the arm in place and
-//! exits non-zero if vision is lost, the QP fails or the collision check
-//! forbids motion; exits 0 once converged.
+//! `origin_ns`, and one `{ns}/control/status`. The prediction moves the
+//! object at the observer's estimated twist (`{ns}/vision/pose`). Features
+//! lost while the tracker still reports are coasted on the model's
+//! prediction, then searched for back along the recent path
+//! (`model.mpc.vision_*`). Stops the arm in place and exits non-zero if
+//! vision is lost, the QP fails or the collision check forbids motion;
+//! exits 0 once converged.
 
 mod checked;
 mod follow;
 mod hold;
+mod lost;
 mod report;
 mod run;
+mod settings;
+mod step;
 
 use std::path::PathBuf;
 

@@ -1,8 +1,9 @@
 //! What the controller tells the others: the per-step `control/status`,
 //! and the final stop command with its reason.
 
+use common::bus::BusError;
 use common::msg::{ControlStatus, JointState, active_constraint, control_state, write_text};
-use common::trajectory::{CommandLimits, JointRef, stop_command};
+use common::trajectory::{CommandLimits, JointRef, SegmentCommand, stop_command};
 
 use crate::checked::{Planned, Stop};
 use crate::run::Ports;
@@ -46,6 +47,31 @@ pub fn fill_status(
     }
     c.q_target_rad = out.q_target_rad;
     write_text(&mut c.reason, "");
+}
+
+/// What one commanded step reports on `control/status`.
+pub struct StepReport<'a> {
+    pub step: u64,
+    pub state: u32,
+    pub planned: &'a Planned,
+    pub solve_ns: u64,
+    pub measured: &'a [Option<[f64; 2]>],
+    pub command: &'a SegmentCommand,
+    /// The loop's clock at the step, ns.
+    pub now_ns: u64,
+    pub origin_ns: u64,
+    /// Empty while servoing; what the controller is doing otherwise.
+    pub reason: &'a str,
+}
+
+pub fn publish_step(ports: &Ports, r: &StepReport<'_>) -> Result<(), BusError> {
+    ports.control.publish_with(r.origin_ns, |c| {
+        fill_status(c, r.step, r.state, r.planned, r.solve_ns, r.measured);
+        c.header.input_ns = r.now_ns;
+        c.q_target_rad = r.command.q_target_rad;
+        write_text(&mut c.reason, r.reason);
+    })?;
+    Ok(())
 }
 
 /// Commands the arm to its stopping point at rest, reports why, and returns

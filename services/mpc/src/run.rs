@@ -1,25 +1,27 @@
 //! The controller's bus loop: features in, one checked plan and one joint
 //! command out per frame, and the stop rules of the issue (converged,
-//! vision lost, QP infeasible, collision service says stay).
+//! vision lost, QP infeasible, collision service says stay). Features lost
+//! while messages keep coming are coasted and searched (lost.rs).
 
 use std::time::Duration;
 
-use crate::checked::{Stop, ask_first_step_box, collision_stop, plan};
-use crate::follow::{PlanMode, PlanSettings, Planning};
-use crate::hold::{HoldStep, InputHold};
-use crate::report::{fill_status, halt, stop};
+use crate::checked::Stop;
+use crate::follow::{PlanMode, Planning};
+use crate::hold::InputHold;
+use crate::lost::{Interruption, LostEnd};
+use crate::report::{StepReport, halt, publish_step, stop};
+pub use crate::settings::{Ports, Settings};
+use crate::step::{CollisionTally, StepContext, StepEnd, control_step, hold_or_stop};
 use common::bus::{
-    Bus, BusError, Client, CollisionCheck, PlanCheck, Publisher, SHUTDOWN_POLL,
-    install_shutdown_handler, shutdown_requested,
+    Bus, BusError, CollisionCheck, PlanCheck, SHUTDOWN_POLL, install_shutdown_handler,
+    shutdown_requested,
 };
-use common::config::MpcConfig;
 use common::msg::{
     ControlStatus, Features, JointCommand, JointState, PlannedPath, PoseEstimate, control_state,
     process_state, rejection,
 };
 use common::timing::now_ns;
-use common::trajectory::{CommandLimits, JointRef, velocity_command};
-use mpc::{FinishDetector, JointBox, MpcController, StallDetector, StepInputs};
+use mpc::{FinishDetector, JointBox, MpcController, ObjectEstimate, StallDetector, StepInputs};
 use nalgebra::Isometry3;
 
 /// Frame period assumed for the SQP time budget (the camera's 30 Hz).
@@ -30,104 +32,6 @@ const FIRST_FEATURES_TIMEOUT_NS: u64 = 30_000_000_000;
 const REACQUIRE_TIMEOUT_NS: u64 = 5_000_000_000;
 /// A joint state older than this means the joint server is gone.
 const JOINT_STATE_STALE_NS: u64 = 100_000_000;
-
-/// Everything the loop needs besides the controller.
-pub struct Settings {
-    pub ns: String,
-    pub config: MpcConfig,
-    pub desired_px: Vec<[f64; 2]>,
-    pub rough_b_t_o: Isometry3<f64>,
-    pub use_dcc: bool,
-    pub dcc_timeout: Duration,
-    pub budget_fraction: f64,
-    /// Stop when the feature error has not improved for this long, s.
-    pub stall_window_s: f64,
-    /// What the joint server accepts (it checks the whole segment).
-    pub limits: CommandLimits,
-    /// Plan-then-servo, and how long a blocked route is watched before a
-    /// plan is asked for, s.
-    pub planning: PlanSettings,
-    pub blocked_window_s: f64,
-    /// How long the arm waits at rest for a missing input, s.
-    pub input_wait_s: f64,
-}
-
-pub struct Ports {
-    pub joint_state: common::bus::Subscriber<JointState>,
-    pub features: common::bus::Subscriber<Features>,
-    pub pose: common::bus::Subscriber<PoseEstimate>,
-    pub dcc: Option<Client<CollisionCheck>>,
-    pub command: Publisher<JointCommand>,
-    pub control: Publisher<ControlStatus>,
-}
-
-/// How the steps' first moves were certified, logged when the loop ends.
-#[derive(Default)]
-struct CollisionTally {
-    steps: u64,
-    by_box: u64,
-}
-
-impl Drop for CollisionTally {
-    fn drop(&mut self) {
-        if self.steps > 0 {
-            tracing::info!(
-                "collision answers: {} of {} steps certified by the box asked before solving, {} by their plan",
-                self.by_box,
-                self.steps,
-                self.steps - self.by_box
-            );
-        }
-    }
-}
-
-/// An input is missing: the arm is stopped the first time (the run goes on,
-/// state `WAITING` with the reason), and once the wait has passed the
-/// controller stops for good: `Some(exit code)`.
-fn hold_or_stop(
-    ports: &Ports,
-    s: &Settings,
-    hold: &mut InputHold,
-    joint: Option<&JointState>,
-    step: u64,
-    why: Stop,
-) -> Option<i32> {
-    match hold.missing(now_ns()) {
-        HoldStep::Started => {
-            tracing::warn!(
-                "{}: holding the arm at rest for up to {:.1} s",
-                why.reason,
-                s.input_wait_s
-            );
-            if let Some(js) = joint {
-                halt(ports, &s.limits, js, s.config.dt_s);
-            }
-            let _ = ports.control.publish_with(0, |c| {
-                *c = ControlStatus {
-                    header: c.header,
-                    step,
-                    state: control_state::WAITING,
-                    ..ControlStatus::default()
-                };
-                common::msg::write_text(&mut c.reason, &format!("holding: {}", why.reason));
-            });
-            None
-        }
-        HoldStep::Holding => None,
-        HoldStep::Expired { waited_s } => {
-            let reason = format!("{}; held {waited_s:.1} s at rest for it", why.reason);
-            let dt_s = s.config.dt_s;
-            Some(stop(
-                ports,
-                &s.limits,
-                joint,
-                dt_s,
-                step,
-                Stop { reason, ..why },
-            ))
-        }
-    }
-}
 
 /// The goal box binding without progress for this long is released, s.
 const GOAL_BOX_STALL_S: f64 = 2.0;
@@ -195,6 +99,8 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
 
     let n = controller.model().len();
     let dt_s = s.config.dt_s;
+    let min_features = s.config.vision_min_features as usize;
+    let enough = |px: &[Option<[f64; 2]>]| px.iter().flatten().count() >= min_features;
     let (mut finish, mut stall, mut blocked_stall) = detectors(s);
     let mut last_bounded_ns: Option<u64> = None;
     let mut plan_at_start = s.planning.mode == PlanMode::FromStart;
@@ -203,7 +109,6 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
     let mut goal_box: Option<JointBox> = None;
     let mut box_stall = StallDetector::new(GOAL_BOX_STALL_S, 4.0 * s.config.convergence_rms_px);
     let mut joint: Option<JointState> = None;
-    let mut b_t_o = s.rough_b_t_o;
     // Features are awaited from here, for `features_grace_ns`: the start,
     // or the end of a followed path (the tracker re-acquires).
     let mut awaited_from_ns = now_ns();
@@ -215,6 +120,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
     let mut tally = CollisionTally::default();
     let mut vision_hold = InputHold::new(s.input_wait_s);
     let mut dcc_hold = InputHold::new(s.input_wait_s);
+    let mut interruption = Interruption::new(s);
     while !shutdown_requested() {
         let _ = status.tick();
         ports
@@ -233,19 +139,18 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
         if let Some(p) = ports.pose.latest()?
             && p.valid != 0
         {
-            if s.config.refresh_pose_from_observer {
-                b_t_o = p.b_t_o.to_isometry();
-            }
             estimate = Some(p);
         }
         let mut latest: Option<Features> = None;
         ports.features.drain(|f| latest = Some(*f))?;
         let now = now_ns();
         let measured = latest.map(|f| (f, f.measured_px(n)));
-        let seen = measured
-            .as_ref()
-            .filter(|(_, px)| px.iter().any(Option::is_some));
-        let Some((features, measured_px)) = seen else {
+        // Too few features while messages come, after features were seen:
+        // a vision interruption (lost.rs). Otherwise (no messages: the
+        // tracker or camera is gone; or nothing seen yet) the timeouts.
+        let lost = measured.as_ref().is_some_and(|(_, px)| !enough(px)) && interruption.armed();
+        let Some((features, measured_px)) = measured.as_ref().filter(|(_, px)| lost || enough(px))
+        else {
             let since = last_features_ns.unwrap_or(awaited_from_ns);
             let limit_ns = match last_features_ns {
                 Some(_) => (s.config.vision_timeout_s * 1e9) as u64,
@@ -277,7 +182,20 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             tracing::warn!("no fresh joint state: waiting for the joint server");
             continue;
         };
-        if plan_at_start {
+        if !lost
+            && let Some((lost_s, searched)) = interruption.seen(now, &features.q_at_exposure_rad)
+        {
+            tracing::info!("features back after {lost_s:.2} s: servoing on them again");
+            if searched {
+                // The search moved the arm back: the old plan, progress
+                // record and goal box are of another place.
+                controller.reset();
+                (finish, stall, blocked_stall) = detectors(s);
+                goal_box = None;
+                last_step_ns = None;
+            }
+        }
+        if plan_at_start && !lost {
             let Some(est) = estimate.as_ref() else {
                 continue;
             };
@@ -290,6 +208,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
                     (last_features_ns, awaited_from_ns) = (None, now_ns());
                     features_grace_ns = REACQUIRE_TIMEOUT_NS;
                     last_step_ns = None;
+                    interruption.reset();
                     continue;
                 }
                 Err(why) => {
@@ -300,8 +219,20 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
         }
         step_k += 1;
         let origin_ns = features.header.origin_ns;
-        let elapsed_s = last_step_ns.map_or(0.0, |t| (now - t) as f64 * 1e-9);
-        last_step_ns = Some(now);
+        // The model's object: the observer's bTo carried to now with its
+        // twist, which the prediction holds over the horizon (thesis 4.3);
+        // the rough pose in the thesis-pure mode or without an estimate.
+        // An observer silent for the vision timeout is gone (it reports
+        // with every features message): its pose is kept, not extrapolated.
+        let object = estimate
+            .as_ref()
+            .and_then(ObjectEstimate::from_msg)
+            .map(|o| o.still_if_older(now, s.config.vision_timeout_s));
+        let refresh = s.config.refresh_pose_from_observer;
+        let b_t_o = match &object {
+            Some(o) if refresh => o.at(now),
+            _ => s.rough_b_t_o,
+        };
         let deadline_ns = now + (s.budget_fraction * FRAME_PERIOD_NS as f64) as u64;
         let deadline = move || now_ns() >= deadline_ns;
         let inputs = StepInputs {
@@ -311,92 +242,62 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
             b_t_o: &b_t_o,
             extra_bounds: goal_box.as_ref(),
             deadline_passed: Some(&deadline),
+            object_twist: object.filter(|_| refresh).and_then(|o| o.twist),
+            velocity_scale: 1.0,
         };
-        // Asked before solving, answered while the step is solved.
-        let dcc = match ports.dcc.as_ref() {
-            Some(client) => {
-                let asked = ask_first_step_box(client, controller, &js.q_ref_rad, origin_ns);
-                match asked {
-                    Ok(pending) => Some((client, Some(pending))),
-                    Err(e) => {
-                        let why = collision_stop(&e);
-                        if let Some(code) =
-                            hold_or_stop(&ports, s, &mut dcc_hold, Some(&js), step_k, why)
-                        {
-                            return Ok(code);
-                        }
-                        last_step_ns = None;
-                        continue;
-                    }
-                }
+        let mut cx = StepContext {
+            ports: &ports,
+            s,
+            dcc_hold: &mut dcc_hold,
+            tally: &mut tally,
+            step_k,
+            now_ns: now,
+            origin_ns,
+        };
+        if lost {
+            // Detectors and planner see measured features only.
+            last_step_ns = None;
+            match interruption.lost(&mut cx, controller, &js, object.as_ref(), &inputs)? {
+                LostEnd::Continue => continue,
+                LostEnd::Exit(code) => return Ok(code),
             }
-            None => None,
-        };
-        let outcome = plan(controller, &inputs, dcc, s.dcc_timeout, origin_ns);
-        if let Ok(p) = &outcome {
-            tally.steps += 1;
-            tally.by_box += u64::from(p.by_box);
         }
-        let solve_ns = now_ns() - now;
-        let planned = match outcome {
-            Ok(p) => {
-                if let Some(held_s) = dcc_hold.resumed(now) {
-                    tracing::info!(
-                        "the collision service answers again after {held_s:.1} s: resuming"
-                    );
-                }
-                p
-            }
-            Err(why) if why.retryable => {
-                if let Some(code) = hold_or_stop(&ports, s, &mut dcc_hold, Some(&js), step_k, why) {
-                    return Ok(code);
-                }
+        let elapsed_s = last_step_ns.map_or(0.0, |t| (now - t) as f64 * 1e-9);
+        last_step_ns = Some(now);
+        let (planned, command, solve_ns) = match control_step(&mut cx, controller, &js, &inputs)? {
+            StepEnd::Commanded {
+                planned,
+                command,
+                solve_ns,
+            } => (planned, command, solve_ns),
+            StepEnd::Held => {
                 last_step_ns = None;
                 continue;
             }
-            Err(why) => {
-                let rms = mpc::rms_px(measured_px, &s.desired_px).unwrap_or(f64::NAN);
-                return Ok(stop(
-                    &ports,
-                    &s.limits,
-                    Some(&js),
-                    dt_s,
-                    step_k,
-                    why.at_rms(rms),
-                ));
-            }
+            StepEnd::Exit(code) => return Ok(code),
         };
         let out = &planned.output;
-        // The planned first-step velocity qdot(0|k), blended in from the
-        // reference's current state so the segment never overshoots a limit.
-        let v: [f64; 6] = core::array::from_fn(|j| (out.q_target_rad[j] - js.q_ref_rad[j]) / dt_s);
-        let current = JointRef {
-            q: js.q_ref_rad,
-            qd: js.qd_ref_rad_s,
-            qdd: js.qdd_ref_rad_s2,
-        };
-        let Some(command) = velocity_command(&current, &v, dt_s, &s.limits) else {
-            let why = Stop::new(control_state::STOPPED_FAULT, "non-finite plan");
-            return Ok(stop(&ports, &s.limits, Some(&js), dt_s, step_k, why));
-        };
-        ports.command.publish_with(features.header.origin_ns, |c| {
-            c.header.input_ns = now;
-            c.q_target_rad = command.q_target_rad;
-            c.qd_target_rad_s = command.qd_target_rad_s;
-            c.duration_s = command.duration_s;
-        })?;
         let converged = finish.update(out.rms_px, elapsed_s);
         let state = if converged {
             control_state::CONVERGED
         } else {
             control_state::SERVOING
         };
-        ports.control.publish_with(features.header.origin_ns, |c| {
-            fill_status(c, step_k, state, &planned, solve_ns, measured_px);
-            c.header.input_ns = now;
-            c.q_target_rad = command.q_target_rad;
-        })?;
-        status.record_cycle(now.saturating_sub(features.header.origin_ns), solve_ns);
+        publish_step(
+            &ports,
+            &StepReport {
+                step: step_k,
+                state,
+                planned: &planned,
+                solve_ns,
+                measured: measured_px,
+                command: &command,
+                now_ns: now,
+                origin_ns,
+                reason: "",
+            },
+        )?;
+        status.record_cycle(now.saturating_sub(origin_ns), solve_ns);
         if planned.joint_box.is_some() {
             last_bounded_ns = Some(now);
         }
@@ -423,7 +324,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
                 out.rms_px
             );
             halt(&ports, &s.limits, &js, dt_s);
-            let est = estimate.unwrap_or_else(|| pose_of(&b_t_o));
+            let est = estimate.unwrap_or_else(|| pose_of(&s.rough_b_t_o));
             match planning.plan_and_follow(&ports, &mut status, &s.limits, &mut step_k, &est) {
                 Ok(followed) => {
                     goal_box = followed.goal_box;
@@ -433,6 +334,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
                     (last_features_ns, awaited_from_ns) = (None, now_ns());
                     features_grace_ns = REACQUIRE_TIMEOUT_NS;
                     last_step_ns = None;
+                    interruption.reset();
                     continue;
                 }
                 Err(why) => {

@@ -44,6 +44,7 @@ fn working_set_qp_matches_the_full_qp() {
                 horizon: &horizon,
                 model: &m,
                 b_t_o: &b_t_o,
+                object_twist: None,
                 q_k,
                 target_px: desired.iter().map(|p| Some(*p)).collect(),
                 q_weight: 1.0,

@@ -33,6 +33,7 @@ fn gradient_matches_finite_differences() {
             horizon: &horizon,
             model: &model,
             b_t_o: &b_t_o,
+            object_twist: None,
             q_k: Q0,
             target_px,
             q_weight: 1.0,

@@ -31,6 +31,8 @@ fn extra_box_bounds_every_predicted_step() {
             desired_px: &desired,
             b_t_o: &true_b_t_o(),
             extra_bounds: Some(&dcc),
+            object_twist: None,
+            velocity_scale: 1.0,
             deadline_passed: Some(&|| true),
         })
         .expect("step");
@@ -58,6 +60,8 @@ fn rejects_bad_input() {
         desired_px: &desired,
         b_t_o: &b_t_o,
         extra_bounds: None,
+        object_twist: None,
+        velocity_scale: 1.0,
         deadline_passed: None,
     };
     let short = &measured[..3];

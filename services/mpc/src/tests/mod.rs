@@ -5,5 +5,6 @@ mod conrod;
 mod fast_paths;
 mod gradient;
 mod inputs;
+mod moving;
 mod path_plan;
-mod scenario;
+pub(crate) mod scenario;

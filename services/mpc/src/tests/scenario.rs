@@ -136,6 +136,8 @@ pub fn run_scene(
                 desired_px: &desired,
                 b_t_o: b_t_o_model,
                 extra_bounds: None,
+                object_twist: None,
+                velocity_scale: 1.0,
                 deadline_passed: None,
             })
             .expect("step succeeds");
