@@ -1,6 +1,8 @@
 //! Support for integration tests that launch the real binaries: where they
 //! are, unique namespaces, logs, and clean-up on drop.
 
+pub mod pipeline;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};

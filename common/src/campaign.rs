@@ -13,6 +13,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::PoseSpec;
 
+pub mod fault_sample;
+pub use fault_sample::{FAULT_PRESETS, FaultSample, sample_faults};
+
 /// `campaign.json` inside a campaign directory.
 pub const CAMPAIGN_FILE: &str = "campaign.json";
 /// `campaign.md`: the same as a table.
@@ -118,6 +121,12 @@ pub struct CampaignRun {
     pub convergence_ratio: Option<f64>,
     pub commands_rejected: u64,
     pub pipeline_latency_p99_ms: Option<f64>,
+    /// The faults injected (`--faults`); absent in campaigns without.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<FaultSample>,
+    /// Restarts by the launcher's restart policies, all processes together.
+    #[serde(default)]
+    pub process_restarts: u32,
 }
 
 /// Nearest-rank percentiles of the converged runs' times, s.
@@ -155,10 +164,17 @@ pub struct Campaign {
     pub seed: u64,
     /// Options passed on to every run (`--replace`, `--pipeline`, ...).
     pub run_options: Vec<String>,
+    /// The fault set of `--faults` (`none` when absent).
+    #[serde(default = "no_faults")]
+    pub faults: String,
     /// Stopped early by Ctrl-C (after the run in progress).
     pub interrupted: bool,
     pub runs: Vec<CampaignRun>,
     pub totals: CampaignTotals,
+}
+
+fn no_faults() -> String {
+    "none".into()
 }
 
 /// The seed of run `index` of a campaign seeded `seed`: distinct per run,
@@ -217,8 +233,15 @@ pub fn markdown(c: &Campaign) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "# Campaign: {} x {}, perturbation {}, seed {}\n",
-        c.scenario, t.runs, c.perturbation, c.seed
+        "# Campaign: {} x {}, perturbation {}, seed {}{}\n",
+        c.scenario,
+        t.runs,
+        c.perturbation,
+        c.seed,
+        match c.faults.as_str() {
+            "none" => String::new(),
+            f => format!(", faults {f}"),
+        }
     );
     if !c.run_options.is_empty() {
         let _ = writeln!(out, "Run options: `{}`\n", c.run_options.join(" "));
@@ -257,17 +280,17 @@ pub fn markdown(c: &Campaign) -> String {
     );
     let _ = writeln!(
         out,
-        "| # | seed | dxyz (mm) | dzyx (deg) | outcome | time (s) | bound (s) | ratio | final RMS (px) | min clearance (mm) | limits | FOV exits | rejected | pipeline p99 (ms) | reason |"
+        "| # | seed | dxyz (mm) | dzyx (deg) | outcome | time (s) | bound (s) | ratio | final RMS (px) | min clearance (mm) | limits | FOV exits | rejected | pipeline p99 (ms) | restarts | faults | reason |"
     );
     let _ = writeln!(
         out,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in &c.runs {
         let p = &r.perturbation;
         let _ = writeln!(
             out,
-            "| {} | {} | {:.1}, {:.1}, {:.1} | {:.1}, {:.1}, {:.1} | {:?} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {:.1}, {:.1}, {:.1} | {:.1}, {:.1}, {:.1} | {:?} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.index,
             r.seed,
             p.dxyz_m[0] * 1e3,
@@ -286,6 +309,8 @@ pub fn markdown(c: &Campaign) -> String {
             r.fov_exits,
             r.commands_rejected,
             opt(r.pipeline_latency_p99_ms, 2),
+            r.process_restarts,
+            r.faults.as_ref().map_or("-".into(), FaultSample::describe),
             r.reason.replace('|', "/")
         );
     }

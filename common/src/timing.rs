@@ -22,9 +22,10 @@ pub const RUN_START_ENV: &str = "CAVS_RUN_START_NS";
 pub fn run_start_ns(fallback_ns: u64) -> Result<u64, String> {
     match std::env::var(RUN_START_ENV) {
         Err(_) => Ok(fallback_ns),
-        Ok(v) => v.trim().parse().map_err(|_| {
-            format!("{RUN_START_ENV} = {v:?}: expected CLOCK_MONOTONIC nanoseconds")
-        }),
+        Ok(v) => v
+            .trim()
+            .parse()
+            .map_err(|_| format!("{RUN_START_ENV} = {v:?}: expected CLOCK_MONOTONIC nanoseconds")),
     }
 }
 

@@ -91,6 +91,8 @@ fn run(index: usize, outcome: Outcome, time_s: Option<f64>, collision: bool) -> 
         convergence_ratio: time_s.map(|t| t / 5.0),
         commands_rejected: 0,
         pipeline_latency_p99_ms: Some(1.5),
+        faults: None,
+        process_restarts: 0,
     }
 }
 
@@ -128,6 +130,7 @@ fn the_table_has_the_totals_and_a_row_per_run() {
         perturbation: "thesis-6.7.4".into(),
         seed: 1,
         run_options: vec!["--replace".into(), "mpc=ibvs".into()],
+        faults: "none".into(),
         interrupted: false,
         totals: totals(&runs),
         runs,

@@ -13,7 +13,8 @@ use std::time::Duration;
 
 use common::bus::take_shutdown_request;
 use common::campaign::{
-    self, CAMPAIGN_FILE, CAMPAIGN_TABLE_FILE, Campaign, CampaignRun, Outcome, Perturbation,
+    self, CAMPAIGN_FILE, CAMPAIGN_TABLE_FILE, Campaign, CampaignRun, FaultSample, Outcome,
+    Perturbation, sample_faults,
 };
 use common::config::PoseSpec;
 use common::record::{RunSummary, SUMMARY_FILE};
@@ -26,6 +27,11 @@ pub struct CampaignPlan<'a> {
     pub runs: usize,
     pub seed: u64,
     pub perturb: &'a str,
+    /// `--faults`: `none` or `random` (drops, an occlusion, a delay spike
+    /// and one SIGKILL per run).
+    pub faults: &'a str,
+    /// The pipeline's process names: the SIGKILL picks one.
+    pub processes: Vec<String>,
     /// Options every run gets (`--pipeline P`, `--replace A=B`, ...).
     pub run_options: Vec<String>,
     /// `--set` edits, applied to every run's perturbed scenario copy.
@@ -53,8 +59,17 @@ pub fn run(plan: &CampaignPlan) -> i32 {
             return 2;
         }
     };
+    let feature_count = table
+        .get("truth")
+        .and_then(|t| t.get("object_points_m"))
+        .and_then(toml::Value::as_array)
+        .map_or(0, Vec::len);
+    if let Err(e) = sample_faults(plan.faults, 0, feature_count, &plan.processes) {
+        eprintln!("run.sh campaign: {e}");
+        return 2;
+    }
     let stamp = chrono::Utc::now().format("%Y%m%d-%H%M%S").to_string();
-    let dir = crate::make_run_dir(plan.runs_dir, &format!("{stamp}-campaign"));
+    let dir = crate::run_dir::make_run_dir(plan.runs_dir, &format!("{stamp}-campaign"));
     println!("campaign directory: {}", dir.display());
     let launcher = plan.bin_dir.join("launcher");
     let mut runs = Vec::new();
@@ -70,11 +85,19 @@ pub fn run(plan: &CampaignPlan) -> i32 {
                 return 2;
             }
         };
+        let faults = match sample_faults(plan.faults, seed, feature_count, &plan.processes) {
+            Ok(f) => f,
+            Err(e) => {
+                eprintln!("run.sh campaign: {e}");
+                return 2;
+            }
+        };
         let scenario_copy = dir.join(format!("{name}-scenario.toml"));
         let written = write_perturbed(
             &table,
             &truth_pose,
             &perturbation,
+            faults.as_ref(),
             plan.settings,
             &scenario_copy,
         )
@@ -97,12 +120,19 @@ pub fn run(plan: &CampaignPlan) -> i32 {
             perturbation.dzyx_deg[1],
             perturbation.dzyx_deg[2],
         );
+        let mut options = plan.run_options.clone();
+        if let Some(f) = &faults {
+            eprintln!("campaign: run {index} faults: {}", f.describe());
+            if let (Some(p), Some(t)) = (&f.kill_process, f.kill_after_s) {
+                options.extend(["--kill".to_string(), format!("{p}@{t:.3}")]);
+            }
+        }
         let status = match run_one(
             &launcher,
             &dir,
             &name,
             &scenario_copy,
-            &plan.run_options,
+            &options,
             &mut stop_after,
         ) {
             Ok(s) => s,
@@ -111,7 +141,8 @@ pub fn run(plan: &CampaignPlan) -> i32 {
                 return 1;
             }
         };
-        let run = judge(index, seed, perturbation, &dir, &name, status);
+        let mut run = judge(index, seed, perturbation, &dir, &name, status);
+        run.faults = faults;
         eprintln!("campaign: run {index} of {}: {}", plan.runs, describe(&run));
         runs.push(run);
         if take_shutdown_request() || stop_after || status.code() == Some(130) {
@@ -127,6 +158,7 @@ pub fn run(plan: &CampaignPlan) -> i32 {
     let result = Campaign {
         scenario: scenario_name,
         perturbation: plan.perturb.to_string(),
+        faults: plan.faults.to_string(),
         seed: plan.seed,
         run_options: plan
             .run_options
@@ -185,6 +217,7 @@ fn write_perturbed(
     table: &toml::Table,
     truth_pose: &PoseSpec,
     perturbation: &Perturbation,
+    faults: Option<&FaultSample>,
     settings: &[(String, String)],
     out: &Path,
 ) -> Result<(), String> {
@@ -194,6 +227,11 @@ fn write_perturbed(
     let value = toml::Value::try_from(&pose).map_err(|e| format!("cannot encode a pose: {e}"))?;
     if let Some(truth) = table.get_mut("truth").and_then(toml::Value::as_table_mut) {
         truth.insert("object_pose".into(), value);
+        if let Some(f) = faults {
+            let value = toml::Value::try_from(&f.faults)
+                .map_err(|e| format!("cannot encode the faults: {e}"))?;
+            truth.insert("faults".into(), value);
+        }
     }
     let text = toml::to_string(&table).map_err(|e| format!("cannot encode the scenario: {e}"))?;
     let mut header = format!(
@@ -305,6 +343,8 @@ fn judge(
         convergence_ratio: None,
         commands_rejected: 0,
         pipeline_latency_p99_ms: None,
+        faults: None,
+        process_restarts: 0,
     };
     let Some(s) = summary else {
         run.reason = last_error_line(&dir.join(format!("{name}.log")));
@@ -333,6 +373,7 @@ fn judge(
     run.convergence_ratio = s.convergence_ratio;
     run.commands_rejected = s.commands_rejected.values().sum();
     run.pipeline_latency_p99_ms = s.pipeline_latency_ms.map(|l| l.p99);
+    run.process_restarts = s.process_restarts.values().sum();
     run
 }
 

@@ -3,8 +3,10 @@
 //! `runs/<stamp>/<process>.log`, and stops everything when the run ends.
 
 mod campaign;
+mod chaos;
 mod overrides;
 mod pipeline;
+mod run_dir;
 mod supervise;
 mod teach;
 
@@ -17,6 +19,7 @@ use common::cli::{fatal, init_logging};
 use common::config::Scenario;
 
 use pipeline::{Pipeline, RunContext, parse_replacement};
+use run_dir::{copy_or_die, make_named_run_dir, make_run_dir};
 use supervise::Outcome;
 
 /// Runs a cavs process set from a pipeline file (default: the thesis
@@ -72,6 +75,10 @@ struct Args {
     /// edited scenario is validated like the file.
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = overrides::parse_setting, global = true)]
     set: Vec<(String, String)>,
+    /// SIGKILL the process NAME once, SECONDS after the processes started
+    /// (to try the restart policies: `--kill tracker@4`). Repeatable.
+    #[arg(long = "kill", value_name = "NAME@SECONDS", value_parser = chaos::parse_kill, global = true)]
+    kill: Vec<chaos::ScheduledKill>,
     /// Print the resolved process list and exit.
     #[arg(long, global = true)]
     dry_run: bool,
@@ -108,6 +115,12 @@ enum Mode {
         /// in the object frame) or `none`.
         #[arg(long, default_value = "thesis-6.7.4")]
         perturb: String,
+        /// Faults per run: `none`, or `random`: frame drops (0-20 %), 30 %
+        /// of the features occluded for 0.3-1 s, a 30-150 ms publish-delay
+        /// spike, and one SIGKILL of a random pipeline process, all 2-7 s
+        /// after the processes start (seeded per run).
+        #[arg(long, default_value = "none")]
+        faults: String,
     },
 }
 
@@ -115,10 +128,21 @@ fn main() {
     init_logging();
     let args = Args::parse();
     // Validate before starting anything: a bad file is exit code 2.
-    Scenario::load_or_exit(&args.scenario);
+    let scenario = Scenario::load_or_exit(&args.scenario);
     let mut pipeline = Pipeline::load(&args.pipeline).unwrap_or_else(|e| e.exit());
     if let Err(e) = pipeline.customise(&args.replace, &args.without) {
         eprintln!("run.sh: {e}");
+        std::process::exit(2);
+    }
+    if let Some(k) = args
+        .kill
+        .iter()
+        .find(|k| !pipeline.processes.iter().any(|p| p.name == k.process))
+    {
+        eprintln!(
+            "run.sh: --kill {}@{}: the pipeline has no process `{}`",
+            k.process, k.after_s, k.process
+        );
         std::process::exit(2);
     }
     if let Some(t) = args.timeout_s {
@@ -128,6 +152,7 @@ fn main() {
         }
         pipeline.run.timeout_s = t;
     }
+    check_fault_windows(&scenario, &args.scenario, pipeline.run.timeout_s);
     let bin_dir = std::env::current_exe()
         .ok()
         .and_then(|p| p.parent().map(Path::to_path_buf))
@@ -137,6 +162,7 @@ fn main() {
         runs,
         seed,
         perturb,
+        faults,
     }) = &args.command
     {
         if let Err(e) = install_shutdown_handler() {
@@ -148,6 +174,8 @@ fn main() {
             runs: *runs,
             seed: *seed,
             perturb,
+            faults,
+            processes: pipeline.processes.iter().map(|p| p.name.clone()).collect(),
             run_options: pass_through_options(&args),
             settings: &args.set,
             bin_dir: &bin_dir,
@@ -262,8 +290,14 @@ fn main() {
 
     // Timed scenario events count from here, after the teach step.
     ctx.run_start_ns = common::timing::now_ns();
-    let (outcome, mut running) =
-        supervise::run(&pipeline.processes, &ctx, &bin_dir, &pipeline.run, &bus);
+    let (outcome, mut running) = supervise::run(
+        &pipeline.processes,
+        &ctx,
+        &bin_dir,
+        &pipeline.run,
+        &bus,
+        &args.kill,
+    );
     supervise::stop_all(
         &mut running,
         Duration::from_secs_f64(pipeline.run.stop_grace_s),
@@ -352,57 +386,29 @@ fn pass_through_options(args: &Args) -> Vec<String> {
         out.push("--reference-q".into());
         out.push(q.iter().map(f64::to_string).collect::<Vec<_>>().join(","));
     }
+    for k in &args.kill {
+        out.push("--kill".into());
+        out.push(format!("{}@{}", k.process, k.after_s));
+    }
     out
 }
 
-/// `base/name`, which must not exist yet.
-fn make_named_run_dir(base: &Path, name: &str) -> PathBuf {
-    let dir = base.join(name);
-    if dir.exists() {
-        fatal(
-            "launcher",
-            format!("run directory {} exists already", dir.display()),
+/// A fault window that ends after the run's timeout would never be
+/// injected in full: a scenario mistake, said before anything starts.
+fn check_fault_windows(scenario: &Scenario, file: &Path, timeout_s: f64) {
+    let late = scenario
+        .truth
+        .faults
+        .window_ends_s("truth.faults")
+        .into_iter()
+        .find(|(_, end_s)| *end_s > timeout_s);
+    if let Some((key, end_s)) = late {
+        eprintln!(
+            "run.sh: {}: key `{key}`: the window ends at {end_s} s, after the run's timeout of \
+             {timeout_s} s (run.timeout_s or --timeout-s); expected a window inside the run",
+            file.display()
         );
-    }
-    if let Err(e) = std::fs::create_dir_all(&dir) {
-        fatal(
-            "launcher",
-            format!("cannot create run directory {}: {e}", dir.display()),
-        );
-    }
-    dir
-}
-
-pub(crate) fn make_run_dir(base: &Path, stamp: &str) -> PathBuf {
-    for i in 0..100 {
-        let dir = if i == 0 {
-            base.join(stamp)
-        } else {
-            base.join(format!("{stamp}-{i}"))
-        };
-        if dir.exists() {
-            continue;
-        }
-        match std::fs::create_dir_all(&dir) {
-            Ok(()) => return dir,
-            Err(e) => fatal(
-                "launcher",
-                format!("cannot create run directory {}: {e}", dir.display()),
-            ),
-        }
-    }
-    fatal(
-        "launcher",
-        format!("no free run directory name under {}", base.display()),
-    )
-}
-
-fn copy_or_die(from: &Path, to: &Path) {
-    if let Err(e) = std::fs::copy(from, to) {
-        fatal(
-            "launcher",
-            format!("cannot copy {} to {}: {e}", from.display(), to.display()),
-        );
+        std::process::exit(2);
     }
 }
 

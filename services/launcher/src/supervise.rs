@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use common::bus::{Bus, shutdown_requested};
 use common::msg::Status;
 
+use crate::chaos::{KillSchedule, ScheduledKill};
 use crate::pipeline::{ProcessSpec, Role, RunContext, RunSettings};
 
 /// How often the supervisor looks at its children (not a spin: it sleeps).
@@ -172,7 +173,9 @@ pub fn run(
     bin_dir: &Path,
     settings: &RunSettings,
     bus: &Bus,
+    kills: &[ScheduledKill],
 ) -> (Outcome, Vec<Running>) {
+    let mut kills = KillSchedule::new(kills, Instant::now());
     let mut running: Vec<Running> = Vec::new();
     let ready_timeout = Duration::from_secs_f64(settings.ready_timeout_s);
     for spec in specs {
@@ -198,6 +201,21 @@ pub fn run(
     }
     let deadline = Instant::now() + Duration::from_secs_f64(settings.timeout_s);
     loop {
+        for name in kills.due(Instant::now()) {
+            match running
+                .iter()
+                .find(|r| r.spec.name == name && r.exit.is_none() && r.restart_at.is_none())
+            {
+                Some(r) => {
+                    eprintln!(
+                        "launcher: --kill: SIGKILL to process `{name}` (pid {})",
+                        r.child.id()
+                    );
+                    signal(r, libc::SIGKILL);
+                }
+                None => eprintln!("launcher: --kill: process `{name}` is not running"),
+            }
+        }
         for r in running.iter_mut() {
             if r.restart_at.is_some_and(|t| Instant::now() >= t)
                 && let Err(e) = restart(r, ctx, bin_dir)
