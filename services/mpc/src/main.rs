@@ -161,19 +161,30 @@ fn main() {
         .unwrap_or_else(|e| fail(&e));
     let rough_b_t_o = m.object_pose.to_isometry().unwrap_or_else(|e| fail(&e));
     // The taught view the planner plans to, as the reference image shows it.
-    let o_t_c_desired = if args.plan == PlanMode::Never {
-        nalgebra::Isometry3::identity()
-    } else {
-        desired_view(controller.model(), &desired_px, &[]).unwrap_or_else(|e| {
-            fail(&format!(
-                "{}: {e} (needed by --plan {:?})",
-                args.reference.display(),
-                args.plan
-            ))
-        })
+    // Planning from the start needs it; planning only when blocked is a
+    // fallback, so a reference the model cannot explain (features partly
+    // hidden in the reference image) turns it off instead of refusing to servo.
+    let mut plan_mode = args.plan;
+    let o_t_c_desired = match plan_mode {
+        PlanMode::Never => nalgebra::Isometry3::identity(),
+        _ => match desired_view(controller.model(), &desired_px, &[]) {
+            Ok(view) => view,
+            Err(e) if plan_mode == PlanMode::WhenBlocked => {
+                tracing::warn!(
+                    "{}: {e}: planning around a blocked route is off for this run",
+                    args.reference.display()
+                );
+                plan_mode = PlanMode::Never;
+                nalgebra::Isometry3::identity()
+            }
+            Err(e) => fail(&format!(
+                "{}: {e} (needed by --plan {plan_mode:?})",
+                args.reference.display()
+            )),
+        },
     };
     let planning = PlanSettings {
-        mode: args.plan,
+        mode: plan_mode,
         ask: PlanAsk {
             o_t_c_desired,
             keep_visible: true,

@@ -37,10 +37,17 @@ pub(crate) fn histogram(view: &ImageView<'_>) -> Histogram {
     hist
 }
 
-/// Foreground is `pixel >= level`. The level is at least half the smallest
-/// feature contrast above the median (a flat table has sigma 0, and every
-/// feature's half-contrast edge is that far above the table) and at least 1
-/// (a black frame has no foreground).
+/// Share of the pixels above [`BRIGHTEST_QUANTILE`]: fewer than a close
+/// view's discs, more than the far view's ten small ones (about 0.1 %).
+const BRIGHTEST_QUANTILE: f64 = 0.9995;
+
+/// Foreground is `pixel >= level`. The level is at most midway between the
+/// median and the brightest pixels (the features are the brightest thing in
+/// view: a background of dark and mid-grey solids has a spread that would
+/// otherwise put a sigma rule above every feature), at least half the
+/// smallest feature contrast above the median (a flat table has sigma 0,
+/// and every feature's half-contrast edge is that far above the table), and
+/// at least 1 (a black frame has no foreground).
 pub(crate) fn level(hist: &Histogram, policy: Policy, min_contrast_grey: f64) -> u8 {
     let t = match policy {
         Policy::RobustSigma { k } => {
@@ -53,7 +60,9 @@ pub(crate) fn level(hist: &Histogram, policy: Policy, min_contrast_grey: f64) ->
         }
         Policy::Otsu => otsu(hist) + 1.0,
     };
-    let t = t.max(quantile(hist, 0.5) + 0.5 * min_contrast_grey);
+    let median = quantile(hist, 0.5);
+    let t = t.min(0.5 * (median + quantile(hist, BRIGHTEST_QUANTILE)));
+    let t = t.max(median + 0.5 * min_contrast_grey);
     t.ceil().clamp(1.0, 255.0) as u8
 }
 
@@ -152,11 +161,28 @@ mod tests {
     }
 
     #[test]
-    fn mean_sigma_rises_with_the_disc_fraction() {
+    fn mean_sigma_rises_with_the_disc_fraction_but_stays_below_the_discs() {
         let far = level(&table_with_discs(0.005), Policy::MeanSigma { k: 3.0 }, 50.0);
         let near = level(&table_with_discs(0.2), Policy::MeanSigma { k: 3.0 }, 50.0);
         assert!(far > 150 && far < 220, "{far}");
-        assert!(near > 220, "the classic rule loses close views: {near}");
+        // The classic rule alone would pass 220 and lose close views.
+        assert!(near > far && near < 230, "{near}");
+    }
+
+    #[test]
+    fn dark_and_mid_grey_solids_do_not_lift_the_level_above_the_features() {
+        // A close view in the cluttered scene: a dark body, mid-grey
+        // obstacles, 3 % bright discs. The sigma rule alone lands above 255.
+        let mut hist = [0u32; 256];
+        for bin in &mut hist[55..=65] {
+            *bin = 4_000;
+        }
+        for bin in &mut hist[115..=145] {
+            *bin = 1_700;
+        }
+        hist[230] = 3_000;
+        let t = level(&hist, Policy::RobustSigma { k: 3.0 }, 50.0);
+        assert!(t > 145 && t < 230, "{t}");
     }
 
     #[test]
