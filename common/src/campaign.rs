@@ -2,7 +2,8 @@
 //! perturbed, judged together (`./run.sh campaign`). This module is the pure
 //! part: the perturbations, the per-run outcome, the totals and the
 //! `campaign.md` table. The launcher runs the processes and writes the files;
-//! `report --campaign DIR` draws the plot.
+//! `report --campaign DIR` draws the plot. [`compare`]: the same worlds once
+//! per controller (`--controllers`).
 
 use std::fmt::Write as _;
 
@@ -13,7 +14,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::PoseSpec;
 
+pub mod compare;
 pub mod fault_sample;
+pub use compare::{COMPARISON_TABLE_FILE, ComparedRun, Comparison, Controller, ControllerRow};
 pub use fault_sample::{FAULT_PRESETS, FaultSample, sample_faults};
 
 /// `campaign.json` inside a campaign directory.

@@ -7,6 +7,7 @@ pub mod campaign;
 pub mod cli;
 pub mod collision;
 pub mod config;
+pub mod control;
 pub mod geometry;
 pub mod image_io;
 pub mod msg;

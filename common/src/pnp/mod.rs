@@ -14,10 +14,12 @@
 mod jacobian;
 mod planar;
 mod refine;
+mod taught;
 
 pub use jacobian::{pose_measurement, projection_derivative};
 pub use planar::{ModelPlane, homography_start, mirror_pose};
 pub use refine::{PnpSettings, PnpSolution, refine, reprojection_cost};
+pub use taught::{MAX_TAUGHT_VIEW_RMS_PX, taught_view};
 
 use std::f64::consts::FRAC_PI_2;
 

@@ -115,6 +115,14 @@ impl RunSummary {
             ),
             ("fov exits (truth)", self.fov_exits.to_string()),
             (
+                "path length",
+                format!(
+                    "{} (joints), {} (true camera)",
+                    or_none(self.joint_path_length_rad, |l| format!("{l:.3} rad")),
+                    or_none(self.camera_path_length_m, |l| format!("{l:.3} m"))
+                ),
+            ),
+            (
                 "plans followed",
                 match self.planned_motion_s {
                     Some(t) => format!("{} ({t:.1} s of planned motion)", self.plans_followed),

@@ -19,7 +19,9 @@ use crate::msg::{Joints, control_state, read_text, rejection};
 use crate::reference::ReferenceFeatures;
 use crate::timing::Summary;
 
+mod path_length;
 pub use super::image_checks::rms_against_reference;
+pub use path_length::{PathLengths, path_lengths};
 
 /// Status processes that are not controllers (the rest of a pipeline).
 const NOT_CONTROLLERS: &[&str] = &[
@@ -28,6 +30,7 @@ const NOT_CONTROLLERS: &[&str] = &[
     "tracker",
     "observer",
     "dcc",
+    "planner",
     "recorder",
     "launcher",
     "latency",
@@ -106,6 +109,13 @@ pub struct RunSummary {
     pub limits_respected: bool,
     /// In-to-out transitions of the TRUE projections of the object points.
     pub fov_exits: u64,
+    /// Joint-space path: sum over the measured states of |dq|, all joints, rad.
+    #[serde(default)]
+    pub joint_path_length_rad: Option<f64>,
+    /// The TRUE camera's path (measured q, `[truth] e_t_c`), m; see
+    /// [`path_lengths`].
+    #[serde(default)]
+    pub camera_path_length_m: Option<f64>,
     /// Planned paths the controller followed (`planning/path`, thesis 6.7.5).
     #[serde(default)]
     pub plans_followed: u64,
@@ -207,6 +217,11 @@ pub fn summarize(
     let stages = stage_latency(record);
     let motion = ObjectMotionTruth::of_record(record);
     let still_ns = motion.still_at_ns();
+    let true_e_t_c = scenario.truth.e_t_c.to_isometry().ok();
+    let paths = path_lengths(
+        record.joint_states().map(|(_, s)| &s.q_rad),
+        true_e_t_c.as_ref(),
+    );
     RunSummary {
         namespace: record.header.namespace.clone(),
         scenario: scenario.scenario.name.clone(),
@@ -234,6 +249,8 @@ pub fn summarize(
             &scenario.truth.camera,
             &scenario.truth.object_points_m,
         ),
+        joint_path_length_rad: paths.joint_rad,
+        camera_path_length_m: paths.camera_m,
         features_lost_by_tracker: features_lost(record),
         faults_injected: FaultsInjected::of_record(record),
         object_moved: motion.moved(),

@@ -233,13 +233,25 @@ pub fn scale_to_limits(qd: &JointVector, limit: &JointVector) -> (JointVector, f
     (qd.map(|v| v * s), s)
 }
 
-/// One IBVS step: depths, eq. 3.21 through both DLS inverses, velocity
-/// scaling and the segment shaping.
-pub fn step(
+/// The law alone (what the controller runtime is given): depths, eq. 3.21
+/// through both DLS inverses, before any limiting.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawOutput {
+    /// v_c = -lambda L^+ e: [v (m/s); omega (rad/s)] in camera coordinates.
+    pub camera_twist: Vector6<f64>,
+    /// J_c^+ v_c, rad/s.
+    pub qd_law_rad_s: JointVector,
+    /// RMS of |p - p*| over the features used, px.
+    pub rms_px: f64,
+    pub features_used: usize,
+}
+
+/// Eq. 3.21 on `inputs` (its `reference` and `dt_s` are not used).
+pub fn law(
     model: &IbvsModel,
     gains: &IbvsGains,
     inputs: &StepInputs,
-) -> Result<StepOutput, IbvsError> {
+) -> Result<LawOutput, IbvsError> {
     let depths = model.depths_m(&inputs.q_exposure_rad, inputs.b_t_o);
     let (l, e, rms_px, used) = model.stacked(inputs.measured_px, inputs.desired_px, &depths);
     let needed = gains.min_features.max(1);
@@ -248,6 +260,28 @@ pub fn step(
     }
     let twist = camera_twist(&l, &e, gains)?;
     let qd_law = joint_velocity(model, &inputs.q_rad, &twist, gains)?;
+    Ok(LawOutput {
+        camera_twist: twist,
+        qd_law_rad_s: qd_law,
+        rms_px,
+        features_used: used,
+    })
+}
+
+/// One IBVS step: [`law`], velocity scaling and the segment shaping (what
+/// the controller runtime does with the law's velocity, for closed loops
+/// without processes).
+pub fn step(
+    model: &IbvsModel,
+    gains: &IbvsGains,
+    inputs: &StepInputs,
+) -> Result<StepOutput, IbvsError> {
+    let LawOutput {
+        camera_twist: twist,
+        qd_law_rad_s: qd_law,
+        rms_px,
+        features_used: used,
+    } = law(model, gains, inputs)?;
     let limit = gains.qd_max_rad_s.map(|v| v * gains.velocity_fraction);
     let (qd_scaled, velocity_scale) = scale_to_limits(&qd_law, &limit);
     let segment = velocity_command(
@@ -279,8 +313,8 @@ pub fn step(
     })
 }
 
-mod finish;
-pub use finish::FinishDetector;
+mod control_law;
+pub use control_law::IbvsLaw;
 
 #[cfg(test)]
 mod tests;

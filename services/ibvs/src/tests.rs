@@ -288,7 +288,7 @@ fn dls_keeps_the_law_finite_at_singularities() {
 }
 
 #[test]
-fn too_few_features_and_the_finish_rule() {
+fn too_few_features_are_refused() {
     let (m, g) = (model(), gains());
     let mut measured = project(&m, &m.arm.camera_pose(&Q_START, &m.e_t_c), &b_t_o());
     let desired = project(&m, &m.arm.camera_pose(&Q_GOAL, &m.e_t_c), &b_t_o());
@@ -308,12 +308,6 @@ fn too_few_features_and_the_finish_rule() {
         step(&m, &g, &inputs),
         Err(IbvsError::TooFewFeatures { used: 3, needed: 4 })
     );
-    let mut finish = FinishDetector::new(0.5, 1.0);
-    assert!(!finish.update(0.4, 1_000_000_000));
-    assert!(!finish.update(0.4, 1_900_000_000));
-    assert!(!finish.update(0.6, 2_000_000_000));
-    assert!(!finish.update(0.4, 2_100_000_000));
-    assert!(finish.update(0.3, 3_100_000_000));
 }
 
 #[test]

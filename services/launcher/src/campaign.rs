@@ -1,24 +1,52 @@
 //! `./run.sh campaign`: many runs of one scenario, each with the true object
 //! pose perturbed, in sequence, each a normal run (this launcher started
-//! again as a child) in `runs/<stamp>-campaign/run-NN/`. Writes
+//! again as a child, [`child`]) in `runs/<stamp>-campaign/run-NN/`. Writes
 //! `campaign.json`, `campaign.md` and the plot (`report --campaign`).
+//!
+//! `--controllers mpc,ibvs,...` ([`compare`]) compares controllers on the
+//! same worlds: world i (seed `run_seed(seed, i)`, its perturbed pose and its
+//! `--faults`) is written once, as `run-NN-scenario.toml`, and every
+//! controller's run i starts from that file (same `--kill` too), the
+//! controller swapped in for the pipeline's `mpc` process by `--replace
+//! mpc=BINARY`. World after world, each world's controllers in list order:
+//!
+//! ```text
+//! runs/<stamp>-campaign/
+//!   campaign.json          every run with its "controller" (common::campaign::Comparison)
+//!   comparison.md          one row per controller, then the worlds side by side
+//!   comparison.png, .svg   time-to-converge CDF per controller, success-rate bars
+//!   run-01-scenario.toml   world 1, shared by every controller's run 1
+//!   mpc/run-01/            mpc's run 1: a normal run directory
+//!   mpc/run-01.log         its launcher output
+//!   ibvs/run-01/ ...       the next controller's run 1, then world 2, ...
+//! ```
+//!
+//! A controller is a binary beside the launcher or a path (labelled by its
+//! file name); an unknown one is refused before anything runs. Without
+//! `--controllers`, none of this: the files above are `campaign.md` and
+//! `campaign.png`, the runs `run-NN/` and `run-NN.log`.
 //!
 //! Ctrl-C: the run in progress is finished (its child sits in its own process
 //! group, so the terminal's SIGINT does not reach it), then the files are
 //! written; a second Ctrl-C interrupts that run too.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+mod child;
+mod compare;
+
+use std::path::Path;
+use std::process::Command;
 use std::time::Duration;
 
 use common::bus::take_shutdown_request;
 use common::campaign::{
-    self, CAMPAIGN_FILE, CAMPAIGN_TABLE_FILE, Campaign, CampaignRun, FaultSample, Outcome,
-    Perturbation, sample_faults,
+    self, CAMPAIGN_FILE, CAMPAIGN_TABLE_FILE, Campaign, CampaignRun, Comparison, Controller,
+    FaultSample, Perturbation, sample_faults,
 };
 use common::config::PoseSpec;
-use common::record::{RunSummary, SUMMARY_FILE};
-use common::reference::REFERENCE_FEATURES_FILE;
+use common::record::RunSummary;
+
+use child::{describe, judge, run_one};
+use compare::CONTROLLER_PROCESS;
 
 /// What the campaign needs besides the per-run options.
 pub struct CampaignPlan<'a> {
@@ -30,8 +58,13 @@ pub struct CampaignPlan<'a> {
     /// `--faults`: `none` or `random` (drops, an occlusion, a delay spike
     /// and one SIGKILL per run).
     pub faults: &'a str,
+    /// `--controllers LIST`: compare these controllers on the same worlds.
+    pub controllers: Option<&'a str>,
     /// The pipeline's process names: the SIGKILL picks one.
     pub processes: Vec<String>,
+    /// The processes `--replace` swaps (none may be the controller when
+    /// comparing controllers).
+    pub replaced: Vec<String>,
     /// Options every run gets (`--pipeline P`, `--replace A=B`, ...).
     pub run_options: Vec<String>,
     /// `--set` edits, applied to every run's perturbed scenario copy.
@@ -40,6 +73,13 @@ pub struct CampaignPlan<'a> {
 }
 
 const POLL: Duration = Duration::from_millis(200);
+
+/// A finished run: its controller (when comparing), outcome and summary.
+struct Done<'a> {
+    controller: Option<&'a Controller>,
+    run: CampaignRun,
+    summary: Option<RunSummary>,
+}
 
 /// Runs the campaign; returns the exit code (0 pass, 1 fail, 2 bad input,
 /// 130 interrupted).
@@ -68,14 +108,37 @@ pub fn run(plan: &CampaignPlan) -> i32 {
         eprintln!("run.sh campaign: {e}");
         return 2;
     }
+    let controllers = plan.controllers.map(|list| {
+        compare::check_pipeline(&plan.processes, &plan.replaced)
+            .and_then(|()| compare::parse_controllers(list, plan.bin_dir))
+    });
+    let controllers = match controllers.transpose() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("run.sh campaign: {e}");
+            return 2;
+        }
+    };
     let stamp = chrono::Utc::now().format("%Y%m%d-%H%M%S").to_string();
     let dir = crate::run_dir::make_run_dir(plan.runs_dir, &format!("{stamp}-campaign"));
     println!("campaign directory: {}", dir.display());
+    // One pass per world without --controllers, one per controller with.
+    let arms: Vec<Option<&Controller>> = match &controllers {
+        None => vec![None],
+        Some(list) => list.iter().map(Some).collect(),
+    };
+    for c in arms.iter().flatten() {
+        let sub = dir.join(&c.name);
+        if let Err(e) = std::fs::create_dir_all(&sub) {
+            eprintln!("run.sh campaign: cannot create {}: {e}", sub.display());
+            return 1;
+        }
+    }
     let launcher = plan.bin_dir.join("launcher");
-    let mut runs = Vec::new();
+    let mut done: Vec<Done> = Vec::new();
     let mut interrupted = false;
     let mut stop_after = false;
-    for index in 1..=plan.runs {
+    'worlds: for index in 1..=plan.runs {
         let seed = campaign::run_seed(plan.seed, index);
         let name = format!("run-{index:02}");
         let perturbation = match Perturbation::sample(plan.perturb, seed) {
@@ -127,49 +190,99 @@ pub fn run(plan: &CampaignPlan) -> i32 {
                 options.extend(["--kill".to_string(), format!("{p}@{t:.3}")]);
             }
         }
-        let status = match run_one(
-            &launcher,
-            &dir,
-            &name,
-            &scenario_copy,
-            &options,
-            &mut stop_after,
-        ) {
-            Ok(s) => s,
-            Err(e) => {
-                eprintln!("run.sh campaign: {e}");
-                return 1;
+        for (k, arm) in arms.iter().enumerate() {
+            let mut options = options.clone();
+            let (runs_dir, label) = match arm {
+                None => (dir.clone(), String::new()),
+                Some(c) => {
+                    options.extend([
+                        "--replace".to_string(),
+                        format!("{CONTROLLER_PROCESS}={}", c.binary),
+                    ]);
+                    (dir.join(&c.name), format!(", {}", c.name))
+                }
+            };
+            let status = match run_one(
+                &launcher,
+                &runs_dir,
+                &name,
+                &scenario_copy,
+                &options,
+                &mut stop_after,
+            ) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("run.sh campaign: {e}");
+                    return 1;
+                }
+            };
+            let (mut run, summary) = judge(index, seed, perturbation, &runs_dir, &name, status);
+            run.faults = faults.clone();
+            if let Some(c) = arm {
+                run.run_dir = format!("{}/{name}", c.name);
             }
-        };
-        let mut run = judge(index, seed, perturbation, &dir, &name, status);
-        run.faults = faults;
-        eprintln!("campaign: run {index} of {}: {}", plan.runs, describe(&run));
-        runs.push(run);
-        if take_shutdown_request() || stop_after || status.code() == Some(130) {
-            interrupted = index < plan.runs;
-            break;
+            eprintln!(
+                "campaign: run {index} of {}{label}: {}",
+                plan.runs,
+                describe(&run)
+            );
+            done.push(Done {
+                controller: *arm,
+                run,
+                summary,
+            });
+            if take_shutdown_request() || stop_after || status.code() == Some(130) {
+                interrupted = index < plan.runs || k + 1 < arms.len();
+                break 'worlds;
+            }
         }
     }
     let scenario_name = plan
         .scenario
         .file_stem()
         .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let runs: Vec<CampaignRun> = done.iter().map(|d| d.run.clone()).collect();
     let totals = campaign::totals(&runs);
+    let run_options: Vec<String> = plan
+        .run_options
+        .iter()
+        .cloned()
+        .chain(
+            plan.settings
+                .iter()
+                .flat_map(|(k, v)| ["--set".to_string(), format!("{k}={v}")]),
+        )
+        .collect();
+    if let Some(controllers) = controllers.as_deref() {
+        let runs: Vec<_> = done
+            .iter()
+            .filter_map(|d| {
+                let c = d.controller?;
+                Some(compare::compared(c, d.run.clone(), d.summary.as_ref()))
+            })
+            .collect();
+        let result = Comparison {
+            scenario: scenario_name,
+            perturbation: plan.perturb.to_string(),
+            seed: plan.seed,
+            run_options,
+            faults: plan.faults.to_string(),
+            comparison: campaign::compare::controller_rows(controllers, &runs),
+            worlds: plan.runs,
+            interrupted,
+            runs,
+            totals,
+            controllers: controllers.to_vec(),
+        };
+        let asked = plan.runs * result.controllers.len();
+        return compare::finish(&result, &dir, plan.bin_dir, asked);
+    }
     let result = Campaign {
         scenario: scenario_name,
         perturbation: plan.perturb.to_string(),
         faults: plan.faults.to_string(),
         seed: plan.seed,
-        run_options: plan
-            .run_options
-            .iter()
-            .cloned()
-            .chain(
-                plan.settings
-                    .iter()
-                    .flat_map(|(k, v)| ["--set".to_string(), format!("{k}={v}")]),
-            )
-            .collect(),
+        run_options,
         interrupted,
         runs,
         totals,
@@ -178,17 +291,23 @@ pub fn run(plan: &CampaignPlan) -> i32 {
         eprintln!("run.sh campaign: {e}");
         return 1;
     }
-    plot(plan.bin_dir, &dir);
+    plot(plan.bin_dir, &dir, "campaign");
     print!("{}", campaign::markdown(&result));
     println!("campaign: {}", dir.join(CAMPAIGN_TABLE_FILE).display());
+    verdict(
+        interrupted,
+        result.runs.len(),
+        plan.runs,
+        result.totals.passed,
+    )
+}
+
+/// Says how the campaign ended; returns its exit code.
+fn verdict(interrupted: bool, done: usize, asked: usize, passed: bool) -> i32 {
     if interrupted {
-        eprintln!(
-            "campaign interrupted after {} of {} runs",
-            result.runs.len(),
-            plan.runs
-        );
+        eprintln!("campaign interrupted after {done} of {asked} runs");
         130
-    } else if result.totals.passed {
+    } else if passed {
         println!("campaign passed");
         0
     } else {
@@ -244,159 +363,6 @@ fn write_perturbed(
     std::fs::write(out, header + &text).map_err(|e| format!("{}: {e}", out.display()))
 }
 
-/// One run: the launcher as a child in its own process group, its output in
-/// `NAME.log`.
-fn run_one(
-    launcher: &Path,
-    dir: &Path,
-    name: &str,
-    scenario: &Path,
-    options: &[String],
-    stop_after: &mut bool,
-) -> Result<ExitStatus, String> {
-    use std::os::unix::process::CommandExt;
-    let log_path = dir.join(format!("{name}.log"));
-    let log =
-        std::fs::File::create(&log_path).map_err(|e| format!("{}: {e}", log_path.display()))?;
-    let err = log
-        .try_clone()
-        .map_err(|e| format!("{}: {e}", log_path.display()))?;
-    let mut child: Child = Command::new(launcher)
-        .arg("run")
-        .arg("--scenario")
-        .arg(scenario)
-        .arg("--runs-dir")
-        .arg(dir)
-        .arg("--run-dir-name")
-        .arg(name)
-        .args(options)
-        .stdin(Stdio::null())
-        .stdout(log)
-        .stderr(err)
-        .process_group(0)
-        .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", launcher.display()))?;
-    let mut warned = *stop_after;
-    loop {
-        if let Some(status) = child
-            .try_wait()
-            .map_err(|e| format!("waiting for a run: {e}"))?
-        {
-            return Ok(status);
-        }
-        if take_shutdown_request() {
-            if warned {
-                eprintln!("campaign: interrupting the run in progress");
-                // SAFETY: a plain kill(2) of the child's process group.
-                unsafe { libc::kill(-(child.id() as i32), libc::SIGINT) };
-            } else {
-                eprintln!("campaign: Ctrl-C: stopping after this run (again: interrupt it)");
-                warned = true;
-            }
-            *stop_after = true;
-        }
-        std::thread::sleep(POLL);
-    }
-}
-
-fn last_error_line(log: &Path) -> String {
-    let text = std::fs::read_to_string(log).unwrap_or_default();
-    text.lines()
-        .rev()
-        .find(|l| l.starts_with("run.sh") || l.contains("error") || l.contains("failed"))
-        .or_else(|| text.lines().rev().find(|l| !l.trim().is_empty()))
-        .unwrap_or("no output")
-        .trim()
-        .to_string()
-}
-
-/// The run's outcome from its directory and exit status.
-fn judge(
-    index: usize,
-    seed: u64,
-    perturbation: Perturbation,
-    dir: &Path,
-    name: &str,
-    status: ExitStatus,
-) -> CampaignRun {
-    let run_dir: PathBuf = dir.join(name);
-    let summary: Option<RunSummary> = std::fs::read_to_string(run_dir.join(SUMMARY_FILE))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
-    let taught = run_dir.join(REFERENCE_FEATURES_FILE).is_file();
-    let mut run = CampaignRun {
-        index,
-        seed,
-        perturbation,
-        run_dir: name.to_string(),
-        exit_code: status.code(),
-        outcome: Outcome::Failed,
-        converged: false,
-        reason: String::new(),
-        time_to_converge_s: None,
-        final_rms_px: None,
-        min_true_clearance_m: None,
-        collision: false,
-        limits_respected: false,
-        fov_exits: 0,
-        time_optimal_bound_s: None,
-        convergence_ratio: None,
-        commands_rejected: 0,
-        pipeline_latency_p99_ms: None,
-        faults: None,
-        process_restarts: 0,
-    };
-    let Some(s) = summary else {
-        run.reason = last_error_line(&dir.join(format!("{name}.log")));
-        if !taught {
-            run.outcome = Outcome::TeachFailed;
-            run.limits_respected = true;
-        }
-        return run;
-    };
-    run.outcome = if s.converged {
-        Outcome::Converged
-    } else if s.converged_reason.starts_with("stopped") {
-        Outcome::Stopped
-    } else {
-        Outcome::Failed
-    };
-    run.converged = s.converged;
-    run.reason = s.converged_reason;
-    run.time_to_converge_s = s.time_to_converge_s;
-    run.final_rms_px = s.final_rms_px;
-    run.min_true_clearance_m = s.min_true_clearance_m;
-    run.collision = s.collision;
-    run.limits_respected = s.limits_respected;
-    run.fov_exits = s.fov_exits;
-    run.time_optimal_bound_s = s.time_optimal_bound_s;
-    run.convergence_ratio = s.convergence_ratio;
-    run.commands_rejected = s.commands_rejected.values().sum();
-    run.pipeline_latency_p99_ms = s.pipeline_latency_ms.map(|l| l.p99);
-    run.process_restarts = s.process_restarts.values().sum();
-    run
-}
-
-fn describe(r: &CampaignRun) -> String {
-    let mut line = match r.outcome {
-        Outcome::Converged => format!(
-            "converged in {:.2} s (bound {:.2} s)",
-            r.time_to_converge_s.unwrap_or(f64::NAN),
-            r.time_optimal_bound_s.unwrap_or(f64::NAN)
-        ),
-        Outcome::Stopped => format!("stopped: {}", r.reason),
-        Outcome::TeachFailed => format!("teach failed: {}", r.reason),
-        Outcome::Failed => format!("FAILED (exit {:?}): {}", r.exit_code, r.reason),
-    };
-    if r.collision {
-        line.push_str(", COLLISION");
-    }
-    if !r.limits_respected && r.outcome != Outcome::TeachFailed {
-        line.push_str(", LIMITS VIOLATED");
-    }
-    line
-}
-
 fn write_files(dir: &Path, c: &Campaign) -> Result<(), String> {
     let json = dir.join(CAMPAIGN_FILE);
     let text =
@@ -406,9 +372,10 @@ fn write_files(dir: &Path, c: &Campaign) -> Result<(), String> {
     std::fs::write(&md, campaign::markdown(c)).map_err(|e| format!("{}: {e}", md.display()))
 }
 
-/// The time-to-converge CDF and outcome counts (`report --campaign`); a
-/// failing plot is said, but does not fail the campaign.
-fn plot(bin_dir: &Path, dir: &Path) {
+/// The plot `STEM.png` of `report --campaign` (the time-to-converge CDF and
+/// outcome counts, or the comparison); a failing plot is said, but does not
+/// fail the campaign.
+fn plot(bin_dir: &Path, dir: &Path, stem: &str) {
     let binary = bin_dir.join("report");
     match Command::new(&binary)
         .arg("--quiet")
@@ -416,7 +383,7 @@ fn plot(bin_dir: &Path, dir: &Path) {
         .arg(dir)
         .status()
     {
-        Ok(s) if s.success() => println!("plot:     {}", dir.join("campaign.png").display()),
+        Ok(s) if s.success() => println!("plot:     {}", dir.join(format!("{stem}.png")).display()),
         Ok(s) => eprintln!("run.sh campaign: {} exited with {s}", binary.display()),
         Err(e) => eprintln!("run.sh campaign: cannot run {}: {e}", binary.display()),
     }

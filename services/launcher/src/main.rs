@@ -121,6 +121,16 @@ enum Mode {
         /// after the processes start (seeded per run).
         #[arg(long, default_value = "none")]
         faults: String,
+        /// Compare controllers: run the same worlds (the same per-run seeds,
+        /// perturbations and faults) once per controller, each swapped in
+        /// for the pipeline's `mpc` process as `--replace mpc=BINARY`. LIST:
+        /// comma-separated binaries beside the launcher or paths, e.g.
+        /// `mpc,ibvs,pbvs,vs25d`. Runs go to `<controller>/run-NN/`; writes
+        /// comparison.md (one row per controller: success rate, time to
+        /// converge, path lengths, clearance, limits, latency) and
+        /// comparison.png instead of campaign.md and campaign.png.
+        #[arg(long, value_name = "LIST")]
+        controllers: Option<String>,
     },
 }
 
@@ -163,6 +173,7 @@ fn main() {
         seed,
         perturb,
         faults,
+        controllers,
     }) = &args.command
     {
         if let Err(e) = install_shutdown_handler() {
@@ -175,7 +186,9 @@ fn main() {
             seed: *seed,
             perturb,
             faults,
+            controllers: controllers.as_deref(),
             processes: pipeline.processes.iter().map(|p| p.name.clone()).collect(),
+            replaced: args.replace.iter().map(|(name, _)| name.clone()).collect(),
             run_options: pass_through_options(&args),
             settings: &args.set,
             bin_dir: &bin_dir,

@@ -9,11 +9,11 @@ use nalgebra::Isometry3;
 use crate::cost::{Evaluation, FovBox, StepProblem, flatten, unflatten};
 use crate::elastic::Seed;
 use crate::error::MpcError;
-use crate::finish::rms_px;
 use crate::horizon::Horizon;
 use crate::object_motion::ObjectTwist;
 use crate::prediction::PredictionModel;
 use crate::qp::{self, HardBounds};
+use common::control::rms_px;
 
 /// Extra joint bounds for every predicted q(i|k), e.g. the DCC box (eq. 6.62).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -16,27 +16,24 @@ mod controller;
 mod cost;
 mod elastic;
 mod error;
-mod finish;
 mod horizon;
 mod object_motion;
 pub mod path_plan;
 mod prediction;
 mod qp;
 mod search_path;
-mod stall;
 mod vision_loss;
 
 #[cfg(test)]
 mod tests;
 
 pub use coast::predicted_features;
+pub use common::control::{FinishDetector, StallDetector, rms_px};
 pub use controller::{ActiveConstraints, JointBox, MpcController, StepInputs, StepOutput};
 pub use cost::FovBox;
 pub use error::MpcError;
-pub use finish::{FinishDetector, rms_px};
 pub use horizon::Horizon;
 pub use object_motion::{ObjectEstimate, ObjectTwist};
 pub use prediction::{FeatureJacobians, PredictionModel};
 pub use search_path::{JointHistory, SearchPath};
-pub use stall::StallDetector;
 pub use vision_loss::{VisionLoss, VisionStep};

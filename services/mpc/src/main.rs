@@ -15,7 +15,6 @@
 
 mod checked;
 mod follow;
-mod hold;
 mod lost;
 mod report;
 mod run;
@@ -68,6 +67,12 @@ struct Args {
     /// progress for this long is blocked, and a plan is asked for, s.
     #[arg(long, default_value_t = 3.0)]
     blocked_timeout_s: f64,
+    /// With a planner: no progress for this long while no collision box
+    /// binds is a local minimum of the image cost (the features cannot
+    /// all get closer, e.g. a 180 deg turn about the optical axis), and a
+    /// plan to the taught view is asked for, s (below --stall-timeout-s).
+    #[arg(long, default_value_t = 5.0)]
+    local_minimum_timeout_s: f64,
     /// With an input missing (features past `model.mpc.vision_timeout_s`,
     /// or no collision answer) the arm is held at rest this long for it to
     /// return (a restarted service) before the controller stops for good, s.
@@ -114,6 +119,7 @@ fn main() {
     }
     for (flag, v) in [
         ("--blocked-timeout-s", args.blocked_timeout_s),
+        ("--local-minimum-timeout-s", args.local_minimum_timeout_s),
         ("--input-wait-s", args.input_wait_s),
         ("--plan-timeout-s", args.plan_timeout_s),
         ("--plan-k-sigma", args.plan_k_sigma),
@@ -208,6 +214,7 @@ fn main() {
         limits: common::trajectory::CommandLimits::of_robot(&scenario.robot),
         planning,
         blocked_window_s: args.blocked_timeout_s,
+        local_minimum_window_s: args.local_minimum_timeout_s,
         input_wait_s: args.input_wait_s,
     };
     let code = run::run(controller, &settings).unwrap_or_else(|e| fail(&e));

@@ -8,39 +8,22 @@
 //! controller side knows nothing else of the desired pose.
 
 use common::msg::{Joints, PlanRequest, Pose, PoseEstimate, plan_uncertainty};
-use common::pnp::{PnpModel, PnpSettings, solve};
+use common::pnp::taught_view;
 use common::trajectory::{CommandLimits, SegmentCommand, rest_to_rest_command};
 use nalgebra::Isometry3;
 
 use crate::{JointBox, PredictionModel};
 
-/// The taught view must explain the reference features this well, px RMS.
-const MAX_DESIRED_VIEW_RMS_PX: f64 = 2.0;
-const PNP: PnpSettings = PnpSettings {
-    max_iterations: 100,
-    step_tolerance: 1e-12,
-};
-
 /// The desired camera pose in the object frame, oTc*, from the reference
-/// features `desired_px` (one per model point) by PnP on the model. `guesses`
-/// are candidate cTo* (e.g. the current estimate), tried besides the planar
-/// homography start.
+/// features `desired_px` (one per model point) by PnP on the model
+/// (`common::pnp::taught_view`). `guesses` are candidate cTo*.
 pub fn desired_view(
     model: &PredictionModel,
     desired_px: &[[f64; 2]],
     guesses: &[Isometry3<f64>],
 ) -> Result<Isometry3<f64>, String> {
     let features: Vec<Option<[f64; 2]>> = desired_px.iter().copied().map(Some).collect();
-    let pnp = PnpModel::new(model.object_points_m.clone());
-    let solution = solve(&pnp, &features, &model.camera, guesses, &PNP)
-        .ok_or("no pose of the object model explains the reference features (PnP failed)")?;
-    if solution.rms_px > MAX_DESIRED_VIEW_RMS_PX {
-        return Err(format!(
-            "the reference features fit the object model only to {:.2} px RMS (limit {MAX_DESIRED_VIEW_RMS_PX} px): wrong model or correspondence",
-            solution.rms_px
-        ));
-    }
-    Ok(solution.c_t_o.inverse())
+    taught_view(&model.object_points_m, &model.camera, &features, guesses)
 }
 
 /// What the planner is asked from `q_start_rad` (at rest).

@@ -7,7 +7,6 @@ use std::time::Duration;
 
 use crate::checked::Stop;
 use crate::follow::{PlanMode, Planning};
-use crate::hold::InputHold;
 use crate::lost::{Interruption, LostEnd};
 use crate::report::{StepReport, halt, publish_step, stop};
 pub use crate::settings::{Ports, Settings};
@@ -16,6 +15,7 @@ use common::bus::{
     Bus, BusError, CollisionCheck, PlanCheck, SHUTDOWN_POLL, install_shutdown_handler,
     shutdown_requested,
 };
+use common::control::InputHold;
 use common::msg::{
     ControlStatus, Features, JointCommand, JointState, PlannedPath, PoseEstimate, control_state,
     process_state, rejection,
@@ -313,13 +313,17 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
         }
         let blocked_now =
             |since: Option<u64>| since.is_some_and(|t| now - t < (s.blocked_window_s * 1e9) as u64);
-        if !converged
-            && planning.can_plan()
-            && blocked_stall.update(out.rms_px, elapsed_s)
-            && blocked_now(last_bounded_ns)
-        {
+        let stalled = !converged && blocked_stall.update(out.rms_px, elapsed_s);
+        let bounded = blocked_now(last_bounded_ns);
+        let local_minimum = blocked_stall.since_progress_s() >= s.local_minimum_window_s;
+        if stalled && planning.can_plan() && (bounded || local_minimum) {
+            let cause = if bounded {
+                "route blocked"
+            } else {
+                "local minimum of the image error"
+            };
             tracing::warn!(
-                "route blocked for {:.1} s at RMS {:.2} px: asking the planner",
+                "{cause}: no progress for {:.1} s at RMS {:.2} px: asking the planner",
                 blocked_stall.since_progress_s(),
                 out.rms_px
             );
@@ -338,7 +342,7 @@ fn servo(controller: &mut MpcController, s: &Settings) -> Result<i32, BusError> 
                     continue;
                 }
                 Err(why) => {
-                    let why = Stop::new(why.state, format!("route blocked; {}", why.reason));
+                    let why = Stop::new(why.state, format!("{cause}; {}", why.reason));
                     let now_js = ports.joint_state.latest()?;
                     let why = why.at_rms(out.rms_px);
                     return Ok(stop(&ports, &s.limits, now_js.as_ref(), dt_s, step_k, why));

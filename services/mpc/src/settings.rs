@@ -27,6 +27,10 @@ pub struct Settings {
     /// plan is asked for, s.
     pub planning: PlanSettings,
     pub blocked_window_s: f64,
+    /// No progress for this long without any collision box binding is a
+    /// local minimum of the image cost (e.g. a 180 deg turn about the
+    /// optical axis): a plan is asked for too, s.
+    pub local_minimum_window_s: f64,
     /// How long the arm waits at rest for a missing input, s.
     pub input_wait_s: f64,
 }

@@ -10,9 +10,9 @@ use common::trajectory::{JointRef, SegmentCommand, velocity_command};
 use mpc::{MpcController, StepInputs};
 
 use crate::checked::{Planned, Stop, ask_first_step_box, collision_stop, plan};
-use crate::hold::{HoldStep, InputHold};
 use crate::report::{halt, stop};
 use crate::run::{Ports, Settings};
+use common::control::{HoldStep, InputHold};
 
 /// How the steps' first moves were certified, logged when the loop ends.
 #[derive(Default)]

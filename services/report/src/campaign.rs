@@ -1,17 +1,20 @@
 //! The campaign plot (`report --campaign DIR`): the empirical CDF of the
 //! converged runs' times against their time-optimal bounds, and the outcome
-//! counts.
+//! counts. A comparison campaign's directory (`campaign.json` with
+//! `controllers`, `./run.sh campaign --controllers`) gets the comparison
+//! plot of [`crate::campaign_compare`] instead.
 
 use std::path::{Path, PathBuf};
 
-use common::campaign::{CAMPAIGN_FILE, Campaign};
+use common::campaign::compare::COMPARISON_PLOT;
+use common::campaign::{CAMPAIGN_FILE, Campaign, Comparison};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::data::cdf;
 
 /// `cdf` drawn as a staircase from 0: each run is a step.
-fn steps(samples: Vec<f64>) -> Vec<(f64, f64)> {
+pub(crate) fn steps(samples: Vec<f64>) -> Vec<(f64, f64)> {
     let c = cdf(samples);
     let mut out = Vec::with_capacity(2 * c.len() + 1);
     let mut below = 0.0;
@@ -30,13 +33,27 @@ use crate::draw::{DrawResult, GREY, Line, Panel, color, draw_panel, font, regist
 /// File stem of the campaign plot.
 pub const CAMPAIGN_PLOT: &str = "campaign";
 
-/// Reads `dir/campaign.json` and writes `campaign.png` and `.svg` there.
+/// Reads `dir/campaign.json` and writes `campaign.png` and `.svg` there, or
+/// `comparison.png` and `.svg` for a comparison of controllers.
 pub fn report_campaign_dir(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let path = dir.join(CAMPAIGN_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let campaign: Campaign =
+    let value: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     register_font();
+    if value.get("controllers").is_some() {
+        let comparison: Comparison =
+            serde_json::from_value(value).map_err(|e| format!("{}: {e}", path.display()))?;
+        return crate::render!(
+            dir,
+            COMPARISON_PLOT,
+            (1200, 500),
+            crate::campaign_compare::draw_comparison,
+            &comparison
+        );
+    }
+    let campaign: Campaign =
+        serde_json::from_value(value).map_err(|e| format!("{}: {e}", path.display()))?;
     crate::render!(dir, CAMPAIGN_PLOT, (1200, 500), draw_campaign, &campaign)
 }
 

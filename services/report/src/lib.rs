@@ -8,6 +8,7 @@
 //! moved. [`resummarize::rewrite_summary`] recomputes `summary.json`.
 
 pub mod campaign;
+pub mod campaign_compare;
 pub mod data;
 pub mod draw;
 pub mod html;
