@@ -153,7 +153,9 @@ impl Vs25dLaw {
         desired: &[[f64; 2]],
     ) -> Result<Track, String> {
         let plane = select_plane_triple(current, desired).map_err(|e| e.to_string())?;
-        let reference = used[select_reference(desired, plane)];
+        let reference = select_reference(desired)
+            .map(|i| used[i])
+            .ok_or("no points")?;
         let plane = plane.map(|i| used[i]);
         let d_star_m = plane_distance(&self.c_star_t_o, &self.model.object_points_m, plane)
             .ok_or_else(|| format!("model points {plane:?} are collinear: no d*"))?;

@@ -8,7 +8,11 @@
 //!    its two image triangles' areas, 3.4.2), from correspondences in
 //!    NORMALIZED coordinates (m = C^-1 p, eq. 3.2): by the virtual parallax
 //!    for non-planar points (A.3, 3 plane points + at least 5 more) or by the
-//!    linear system of eq. A.2 for a planar target (at least 4 points).
+//!    linear system of eq. A.2 for a planar target (at least 4 points), or
+//!    by [`MethodChoice::Auto`]: the planar fit whenever all points fit one
+//!    homography to the noise level (a planar target, or no translation:
+//!    the start of a pure rotation, where the virtual parallax is
+//!    degenerate), else the virtual parallax.
 //!    H maps desired to current coordinates, m ∝ H m*, and is the Euclidean
 //!    homography H = cRc* + (ct_c*/d*) n*^T (sigma_2 = 1, det H = d/d*).
 //! 2. [`decomposition`]: every (R, t/d*, n*) of H (B.1-B.2, 8 solutions),
@@ -16,7 +20,9 @@
 //!    (B.4: a second virtual plane at the first step, then the solution
 //!    nearest to the previous one).
 //! 3. [`law`]: e = [x - x*, y - y*, log(Z/Z*), theta r] (eq. 3.4) for a
-//!    reference point, rho_1 = Z/d* and Z/Z* from H (eqs. 3.17, 3.18), the
+//!    reference point ([`plane::select_reference`]: the one nearest the
+//!    centroid of the desired image), rho_1 = Z/d* and Z/Z* from H (eqs.
+//!    3.17, 3.18; off pi through its parallax), the
 //!    interaction matrix L_2.5D (eqs. 3.6-3.11) and v_c = -lambda L^-1 e
 //!    (eqs. 3.13, 3.15), d* given by the caller (taught off-line).
 //! 4. [`servo::vs25d_twist`]: all of it in one call, carrying the B.4

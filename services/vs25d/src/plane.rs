@@ -139,25 +139,25 @@ pub fn second_plane_triple(
     })
 }
 
-/// The reference point P_j of eq. 3.4 for the plane triple `plane`: the
-/// plane point nearest the centroid of the desired image points. On pi,
-/// eqs. 3.17 / 3.18 give its depth ratios exactly with no parallax to
-/// measure (there is none at the start of a pure rotation); nearest the
-/// centroid, because the image translation is servoed on it and the object
-/// turns about it, which keeps the rest of the object nearest the view.
-pub fn select_reference(desired: &[[f64; 2]], plane: [usize; 3]) -> usize {
-    let n = desired.len().max(1) as f64;
+/// The reference point P_j of eq. 3.4 (3.2.2: "a target point selected on
+/// the object"): the point nearest the centroid of the desired image
+/// points. The image translation is servoed on it and the camera turns
+/// about it, so a central reference keeps the object in view and makes a
+/// turn about the optical axis nearly a pure rotation (thesis Figure 3.5),
+/// where a peripheral one swings the camera sideways (and the RMS image
+/// error stays flat for the first ~50 deg of a half turn). Off the virtual
+/// plane its depth ratios come from the parallax (`law`). `None` if there
+/// are no points.
+pub fn select_reference(desired: &[[f64; 2]]) -> Option<usize> {
+    let n = desired.len() as f64;
     let cx = desired.iter().map(|p| p[0]).sum::<f64>() / n;
     let cy = desired.iter().map(|p| p[1]).sum::<f64>() / n;
-    let dist = |i: usize| {
-        desired
-            .get(i)
-            .map_or(f64::INFINITY, |p| (p[0] - cx).hypot(p[1] - cy))
-    };
-    plane
-        .into_iter()
-        .min_by(|&a, &b| dist(a).total_cmp(&dist(b)))
-        .unwrap_or(plane[0])
+    let dist = |p: &[f64; 2]| (p[0] - cx).hypot(p[1] - cy);
+    desired
+        .iter()
+        .enumerate()
+        .min_by(|a, b| dist(a.1).total_cmp(&dist(b.1)))
+        .map(|(i, _)| i)
 }
 
 #[cfg(test)]
@@ -186,8 +186,9 @@ mod tests {
         assert!(check_plane(&line, &line, [0, 1, 3]).is_err());
         assert!(check_plane(&current, &current, [0, 0, 1]).is_err());
         assert!(check_plane(&current, &current, [0, 1, 9]).is_err());
-        // The reference is the plane point nearest the centroid (0.16, 0.16).
-        assert_eq!(select_reference(&current, [0, 1, 2]), 0);
-        assert_eq!(select_reference(&current, [1, 2, 4]), 4);
+        // The reference is the point nearest the centroid (0.16, 0.16).
+        assert_eq!(select_reference(&current), Some(3));
+        assert_eq!(select_reference(&current[..3]), Some(0));
+        assert_eq!(select_reference(&[]), None);
     }
 }

@@ -39,6 +39,18 @@ struct Run {
     image_path_px: f64,
     /// Steps that used the planar fit (no measurable parallax).
     planar_steps: usize,
+    /// Largest step-to-step rise of the RMS feature error, px (what the
+    /// controller runtime's stall detector watches).
+    max_rms_rise_px: f64,
+}
+
+fn rms_px(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let sum: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+        .sum();
+    F_PX * (sum / a.len() as f64).sqrt()
 }
 
 fn max_error_px(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
@@ -73,7 +85,7 @@ fn servo(
     let des = normalized(w_t_cs, points);
     let cur = normalized(&w_t_c, points);
     let plane = select_plane_triple(&cur, &des).expect("triple");
-    let reference = select_reference(&des, plane);
+    let reference = select_reference(&des).expect("points");
     let d_star = truth(w_t_cs, &w_t_c, points, plane).d_star;
     let mut config = Vs25dConfig::new(LAMBDA_PER_S, d_star, method);
     config.planar_tolerance = planar_tolerance;
@@ -88,7 +100,9 @@ fn servo(
         max_image_bend_px: 0.0,
         image_path_px: F_PX * (ref_start[0] - ref_goal[0]).hypot(ref_start[1] - ref_goal[1]),
         planar_steps: 0,
+        max_rms_rise_px: 0.0,
     };
+    let mut last_rms = rms_px(&cur, &des);
     while run.final_px >= CONVERGED_PX && run.steps < max_steps {
         let cur = normalized(&w_t_c, points);
         let input = Vs25dInput {
@@ -111,6 +125,9 @@ fn servo(
         run.steps += 1;
         let now = normalized(&w_t_c, points);
         run.final_px = max_error_px(&now, &des);
+        let rms = rms_px(&now, &des);
+        run.max_rms_rise_px = run.max_rms_rise_px.max(rms - last_rms);
+        last_rms = rms;
         let c = (w_t_cs.inverse() * w_t_c).translation.vector;
         run.max_axis_excursion_m = run.max_axis_excursion_m.max(c.z.abs());
         let dev = segment_distance(c, start_c, Vector3::zeros());
@@ -161,6 +178,12 @@ fn a_half_turn_about_the_optical_axis_converges_without_retreat() {
             run.planar_steps >= 1,
             "t = 0 at the start needs the planar fit"
         );
+        if name == "conrod" {
+            // The reference point near the centroid: the turn is nearly a
+            // pure rotation, and the RMS error falls from the first step.
+            assert!(run.max_path_deviation_m < 0.01, "{run:?}");
+            assert!(run.max_rms_rise_px <= 0.0, "{run:?}");
+        }
     }
 }
 

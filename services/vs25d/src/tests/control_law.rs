@@ -133,11 +133,10 @@ fn the_law_moves_the_arm_so_that_the_image_error_decreases() {
         if k == 0 {
             // d* of the plane chosen, as the taught view gives it.
             let d = law.d_star_m().expect("a plane");
-            let (plane, reference) = law.plane_and_reference().expect("a plane");
+            let (plane, _) = law.plane_and_reference().expect("a plane");
             let o_t_cs = c_star_t_o.inverse();
             let exact = truth(&o_t_cs, &o_t_cs, &m.object_points_m, plane).d_star;
             assert!((d - exact).abs() < 1e-6, "d* {d} vs {exact}");
-            assert!(plane.contains(&reference));
         }
         for (qi, v) in q.iter_mut().zip(qd_rad_s) {
             *qi += v * DT_S;
