@@ -22,7 +22,7 @@ pub use motion::{
     ObjectMotion,
 };
 pub use mpc::MpcConfig;
-pub use observer::ObserverConfig;
+pub use observer::{InitialEstimate, ObserverConfig};
 pub use render::RenderConfig;
 pub use schema::*;
 pub use tracker::{ExplicitCorrespondence, PredictionSource, ThresholdPolicy, TrackerConfig};

@@ -50,6 +50,23 @@ pub struct ObserverConfig {
     pub min_features_update: u32,
     /// Fewest tracked features for a PnP (re-)initialisation (at least 4).
     pub min_features_pnp: u32,
+    /// Where the filter starts: `"pnp"` (default) from the features of the
+    /// first frame, or `"prior"` from the rough `[model] object_pose` seen
+    /// from the camera, as the thesis's EKF does (4.5.1: "an initially poor
+    /// pose estimate"); re-initialisations after a divergence always use PnP.
+    #[serde(default)]
+    pub initial_estimate: InitialEstimate,
+}
+
+/// How the observer's first estimate is found (`[model.observer] initial_estimate`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitialEstimate {
+    /// PnP on the first frame's features.
+    #[default]
+    Pnp,
+    /// The rough model pose, left to the filter to correct.
+    Prior,
 }
 
 impl Default for ObserverConfig {
@@ -71,6 +88,7 @@ impl Default for ObserverConfig {
             pnp_max_rms_px: 10.0,
             min_features_update: 3,
             min_features_pnp: 4,
+            initial_estimate: InitialEstimate::Pnp,
         }
     }
 }

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use common::camera::CameraIntrinsics;
-use common::config::{DlsConfig, ObserverConfig};
+use common::config::{DlsConfig, InitialEstimate, ObserverConfig};
 use common::msg::{MAX_FEATURES, PoseEstimate};
 use nalgebra::{Isometry3, Point3, Rotation3, SMatrix, Vector3, Vector6};
 
@@ -298,6 +298,13 @@ impl PoseObserver {
         tracked: usize,
         success: Outcome,
     ) -> UpdateReport {
+        let from_prior = success == Outcome::Initialised
+            && self.config.initial_estimate == InitialEstimate::Prior
+            && tracked >= self.config.min_features_update as usize;
+        if let Some(prior) = self.prior.filter(|_| from_prior) {
+            self.start_from(&prior, tracked);
+            return self.report(success, tracked, None, None);
+        }
         let pnp = self.solve_pnp(features, tracked);
         match pnp {
             Some(s) => {

@@ -216,3 +216,33 @@ fn pose_estimate_payload_matches_the_state() {
     let (dp, da) = pose_error(&published, &b_t_o);
     assert!(dp < 1e-12 && da < 1e-9, "{dp} m, {da} rad");
 }
+
+#[test]
+fn a_prior_start_begins_at_the_rough_pose_and_the_filter_corrects_it() {
+    use common::config::InitialEstimate;
+    let config = ObserverConfig {
+        initial_estimate: InitialEstimate::Prior,
+        ..ObserverConfig::default()
+    };
+    let mut obs = PoseObserver::new(config, dls(), &CONROD_M, camera()).expect("valid");
+    let mut rng = StdRng::seed_from_u64(5);
+    let still = Rotation3::identity();
+    // The rough pose: 3 cm and 10 deg off the truth.
+    let rough = truth() * txyz(0.03, 0.0, 0.0) * rx(10f64.to_radians());
+    obs.set_prior(rough);
+    let features = observe(&truth(), &camera(), 0.5, &mut rng);
+    let first = obs
+        .update(0.0, Vector6::zeros(), still, &features)
+        .expect("valid");
+    assert_eq!(first.outcome, Outcome::Initialised);
+    assert!(first.pnp.is_none(), "a prior start solves no PnP");
+    let (t0, r0) = pose_error(&obs.c_t_o(), &rough);
+    assert!(t0 < 1e-9 && r0 < 1e-9, "starts at the prior: {t0} m {r0} rad");
+    for _ in 0..60 {
+        let f = observe(&truth(), &camera(), 0.5, &mut rng);
+        obs.update(1.0 / 30.0, Vector6::zeros(), still, &f)
+            .expect("valid");
+    }
+    let (t, r) = pose_error(&obs.c_t_o(), &truth());
+    assert!(t < 0.003 && r < 0.02, "corrected to {t} m, {r} rad");
+}
