@@ -65,8 +65,14 @@ pub struct RuntimeSettings {
     pub stall_timeout_s: f64,
     pub limit_hold_s: f64,
     pub min_features: usize,
-    /// What a command may use (velocity_share = --velocity-fraction,
-    /// accel_share = --accel-fraction).
+    /// Share of the velocity limits the law's velocity is scaled into
+    /// (uniformly, direction kept), (0, 1].
+    pub velocity_fraction: f64,
+    /// What a segment may use (accel_share = --accel-fraction). Its
+    /// velocity share stays the joint server's headroom
+    /// (`common::trajectory::VELOCITY_HEADROOM`), above the fraction: a
+    /// blend toward a velocity at the share itself would overshoot it and
+    /// not fit.
     pub limits: CommandLimits,
     /// Reference (u*, v*) per model point, px.
     pub desired_px: Vec<Option<[f64; 2]>>,
@@ -132,8 +138,8 @@ impl RuntimeArgs {
             stall_timeout_s: self.stall_timeout_s,
             limit_hold_s: self.limit_hold_s,
             min_features: self.min_features,
+            velocity_fraction: self.velocity_fraction,
             limits: CommandLimits {
-                velocity_share: self.velocity_fraction,
                 accel_share: self.accel_fraction,
                 ..CommandLimits::of_robot(&scenario.robot)
             },

@@ -73,7 +73,7 @@ fn main() {
         dls_eps: model_cfg.dls.eps,
         min_features: settings.min_features,
         qd_max_rad_s: scenario.robot.scaled_qd_max_rad_s(),
-        velocity_fraction: settings.limits.velocity_share,
+        velocity_fraction: settings.velocity_fraction,
         segment_limits: settings.limits,
     };
     let rough_b_t_o = model_cfg

@@ -237,7 +237,10 @@ fn a_prior_start_begins_at_the_rough_pose_and_the_filter_corrects_it() {
     assert_eq!(first.outcome, Outcome::Initialised);
     assert!(first.pnp.is_none(), "a prior start solves no PnP");
     let (t0, r0) = pose_error(&obs.c_t_o(), &rough);
-    assert!(t0 < 1e-9 && r0 < 1e-9, "starts at the prior: {t0} m {r0} rad");
+    assert!(
+        t0 < 1e-9 && r0 < 1e-9,
+        "starts at the prior: {t0} m {r0} rad"
+    );
     for _ in 0..60 {
         let f = observe(&truth(), &camera(), 0.5, &mut rng);
         obs.update(1.0 / 30.0, Vector6::zeros(), still, &f)

@@ -181,7 +181,7 @@ fn main() {
         dls_kappa_max: model_cfg.dls.kappa_max,
         dls_eps: model_cfg.dls.eps,
         qd_max_rad_s: scenario.robot.scaled_qd_max_rad_s(),
-        velocity_fraction: settings.limits.velocity_share,
+        velocity_fraction: settings.velocity_fraction,
         segment_limits: settings.limits,
     };
     if let Err(e) = gains.validate() {

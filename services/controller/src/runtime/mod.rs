@@ -5,14 +5,16 @@
 use common::bus::{Bus, BusError, shutdown_requested};
 use common::control::{FinishDetector, HoldStep, InputHold, StallDetector};
 use common::msg::{JointState, PoseEstimate, active_constraint, control_state, process_state};
-use common::timing::{now_ns, sleep_until_ns};
-use common::trajectory::velocity_command;
 
-use crate::inputs::{RejectionLog, reference_of, usable_pixels};
+mod receive;
+use common::timing::{now_ns, sleep_until_ns};
+
+use crate::inputs::{RejectionLog, reference_of};
 use crate::joint_limits::{JointLimitWatch, pinned_joint};
 use crate::law::{ControlLaw, Frame, LawInput, LawOutcome, StepReport};
 use crate::ports::{Ports, RunEnd, StatusLine};
 use crate::settings::RuntimeSettings;
+use crate::shaping::{Shaped, shape_velocity};
 
 /// Joint states older than this mean no joint server: wait, do not command, s.
 const JOINT_STATE_TIMEOUT_S: f64 = 0.25;
@@ -128,53 +130,6 @@ impl<'s> Runtime<'s> {
                 deadline = now;
             }
         }
-    }
-
-    /// Takes everything that arrived since the previous step.
-    fn receive(&mut self, now: u64, min_features: usize) -> Result<(), BusError> {
-        let (rejections, warning) = (&mut self.rejections, &mut self.warning);
-        let mut latest_joint = None;
-        self.ports.joint_state.drain(|js| {
-            if let Some(line) = rejections.note(js) {
-                *warning = line;
-            }
-            latest_joint = Some(*js);
-        })?;
-        if let Some(js) = latest_joint {
-            self.joint = Some((js, now));
-        }
-        let desired = &self.s.desired_px;
-        let mut latest_frame = None;
-        self.ports.features.drain(|f| {
-            if let Some(measured_px) = usable_pixels(f, desired, min_features) {
-                let origin_ns = f.header.origin_ns;
-                latest_frame = Some(Frame {
-                    measured_px,
-                    q_exposure_rad: f.q_at_exposure_rad,
-                    origin_ns,
-                    received_ns: now,
-                    stamp_ns: if origin_ns > 0 { origin_ns } else { now },
-                    fresh: true,
-                });
-            }
-        })?;
-        if latest_frame.is_some() {
-            self.frame = latest_frame;
-        }
-        let finite = |p: &PoseEstimate| {
-            let t = p.b_t_o.to_isometry().to_homogeneous();
-            t.iter().all(|x| x.is_finite())
-        };
-        let mut estimate = None;
-        self.ports.pose.drain(|p| {
-            if p.valid != 0 && finite(p) {
-                estimate = Some(*p);
-            }
-        })?;
-        if estimate.is_some() {
-            self.pose = estimate;
-        }
-        Ok(())
     }
 
     fn origin_ns(&self) -> u64 {
@@ -338,7 +293,14 @@ impl<'s> Runtime<'s> {
                 report: Some(report),
             };
         }
-        let Some(segment) = velocity_command(&input.reference, &qd_law, self.s.dt_s, limits) else {
+        let shaped = shape_velocity(
+            &input.reference,
+            &qd_law,
+            self.s.dt_s,
+            self.s.velocity_fraction,
+            limits,
+        );
+        let Some(Shaped { segment, over }) = shaped else {
             let why = format!("{}: non-finite joint velocity", law.name());
             return end(control_state::STOPPED_FAULT, why, 1);
         };
@@ -362,7 +324,7 @@ impl<'s> Runtime<'s> {
             }
         }
         let mut flags = report.active_flags;
-        if velocity_over(&qd_law, limits) > 1.0 {
+        if over > 1.0 {
             flags |= active_constraint::VELOCITY_LIMIT;
         }
         if pinned.is_some() {
@@ -426,12 +388,4 @@ impl<'s> Runtime<'s> {
             origin_ns,
         })
     }
-}
-
-/// max_j |qd_j| / (share x limit_j): above 1 the shaping scales qd down.
-fn velocity_over(qd: &common::msg::Joints, limits: &common::trajectory::CommandLimits) -> f64 {
-    qd.iter()
-        .zip(&limits.qd_max_rad_s)
-        .map(|(v, l)| v.abs() / (limits.velocity_share * l))
-        .fold(0.0, f64::max)
 }
