@@ -96,12 +96,14 @@ fn closed_loop_processes_reject_bad_tuning_naming_file_and_key() {
         "model.mpc.horizon_nc",
         &["--reference", reference],
     );
-    assert_config_error_with(
-        "ibvs",
-        &bad,
-        "model.mpc.horizon_nc",
-        &["--reference", reference],
-    );
+    for controller in ["ibvs", "pbvs", "vs25d"] {
+        assert_config_error_with(
+            controller,
+            &bad,
+            "model.mpc.horizon_nc",
+            &["--reference", reference],
+        );
+    }
     assert_config_error("dcc", &bad, "model.mpc.horizon_nc");
     assert_config_error_with("recorder", &bad, "model.mpc.horizon_nc", &["--out", out]);
 }
@@ -121,11 +123,17 @@ fn a_missing_reference_file_is_one_line_naming_it() {
         "--reference",
         path,
     ];
-    let (status, _out, err) = run_to_end("mpc", &args, TIMEOUT);
-    assert_eq!(status.code(), Some(2), "{err}");
-    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
-    assert_eq!(lines.len(), 1, "expected one line, got:\n{err}");
-    assert!(lines[0].contains(path), "{}", lines[0]);
+    for controller in ["mpc", "ibvs", "pbvs", "vs25d"] {
+        let (status, _out, err) = run_to_end(controller, &args, TIMEOUT);
+        assert_eq!(status.code(), Some(2), "{controller}: {err}");
+        let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+        assert_eq!(
+            lines.len(),
+            1,
+            "{controller}: expected one line, got:\n{err}"
+        );
+        assert!(lines[0].contains(path), "{controller}: {}", lines[0]);
+    }
 }
 
 /// conrod.toml with `tables` inserted as sub-tables of `[truth]`.
