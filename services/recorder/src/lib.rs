@@ -13,7 +13,8 @@ use common::record::{
 pub const FLUSH_INTERVAL_NS: u64 = 250_000_000;
 
 /// Processes whose `status/<process>` heartbeats are recorded by default.
-pub const DEFAULT_STATUS_OF: &str = "joint-server,camera,tracker,observer,dcc,planner,mpc,ibvs";
+pub const DEFAULT_STATUS_OF: &str =
+    "joint-server,camera,tracker,observer,dcc,planner,mpc,ibvs,pbvs,vs25d";
 
 /// Largest number of status topics: 64 subscriptions in all (the bound of
 /// `common::bus::Waiter`, kept although the recorder drains on a schedule),

@@ -42,8 +42,8 @@ fn topics_are_the_contract_minus_the_rpc_plus_one_status_per_process() {
     assert_eq!(MAX_STATUS_TOPICS + DATA_TOPICS.len(), 64);
     assert_eq!(
         DEFAULT_STATUS_OF.split(',').count(),
-        8,
-        "joint-server .. ibvs"
+        10,
+        "joint-server .. vs25d: every shipped process"
     );
 }
 
