@@ -74,6 +74,23 @@ impl StepReport {
     }
 }
 
+/// RMS of |p - p*| over the pairs present and finite in both, px, with the
+/// number of pairs; `None` for no pair.
+pub fn image_rms_px(
+    measured_px: &[Option<[f64; 2]>],
+    desired_px: &[Option<[f64; 2]>],
+) -> (Option<f64>, usize) {
+    let (sum, n) = measured_px
+        .iter()
+        .zip(desired_px)
+        .filter_map(|(m, d)| Some(((*m)?, (*d)?)))
+        .filter(|(m, d)| m.iter().chain(d).all(|c| c.is_finite()))
+        .fold((0.0, 0usize), |(sum, n), (m, d)| {
+            (sum + (m[0] - d[0]).powi(2) + (m[1] - d[1]).powi(2), n + 1)
+        });
+    ((n > 0).then(|| (sum / n as f64).sqrt()), n)
+}
+
 /// A law's answer for one period.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LawOutcome {

@@ -73,9 +73,9 @@ mod shaping;
 
 pub use inputs::{RejectionLog, reference_of, usable_pixels};
 pub use joint_limits::{JointLimitWatch, PinnedJoint, pinned_joint};
-pub use law::{ControlLaw, Frame, LawInput, LawOutcome, LawStop, StepReport};
+pub use law::{ControlLaw, Frame, LawInput, LawOutcome, LawStop, StepReport, image_rms_px};
 pub use settings::{RuntimeArgs, RuntimeSettings};
-pub use shaping::{Shaped, shape_velocity};
+pub use shaping::{Shaped, scale_to_limits, shape_velocity};
 
 use common::bus::{Bus, install_shutdown_handler};
 use common::config::{CONFIG_ERROR_EXIT_CODE, Scenario};

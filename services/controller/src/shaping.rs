@@ -3,6 +3,18 @@
 use common::msg::Joints;
 use common::trajectory::{CommandLimits, JointRef, SegmentCommand, velocity_command};
 
+/// Scales the whole qd by one factor s in (0, 1] so that |qd_j| <= limit_j
+/// for every joint; returns (s qd, s). Keeps the direction of the law.
+pub fn scale_to_limits(qd: &Joints, limit: &Joints) -> (Joints, f64) {
+    let s = qd
+        .iter()
+        .zip(limit)
+        .filter(|(v, _)| v.abs() > 0.0)
+        .map(|(v, l)| l / v.abs())
+        .fold(1.0_f64, f64::min);
+    (qd.map(|v| v * s), s)
+}
+
 /// A shaped command and how far the law's velocity was over its share.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Shaped {
@@ -32,7 +44,8 @@ pub fn shape_velocity(
     if !over.is_finite() {
         return None;
     }
-    let qd = qd_law_rad_s.map(|v| v / over.max(1.0));
+    let limit: Joints = core::array::from_fn(|j| fraction * limits.qd_max_rad_s[j]);
+    let (qd, _) = scale_to_limits(qd_law_rad_s, &limit);
     let segment = velocity_command(reference, &qd, dt_s, limits)?;
     Some(Shaped { segment, over })
 }

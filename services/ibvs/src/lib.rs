@@ -45,7 +45,10 @@
 
 use common::camera::{CameraIntrinsics, MIN_DEPTH_M, interaction_matrix};
 use common::robot::{ArmModel, JointVector};
-use common::trajectory::{CommandLimits, JointRef, velocity_command};
+use common::trajectory::{CommandLimits, JointRef};
+/// The runtime's uniform scaling, which [`step`] applies.
+pub use controller::scale_to_limits;
+use controller::{Shaped, shape_velocity};
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Vector6};
 
 /// What the law believes: kinematics, camera mounting, intrinsics, object.
@@ -221,18 +224,6 @@ pub fn joint_velocity(
     .map_err(IbvsError::from)
 }
 
-/// Scales the whole qd by one factor s in (0, 1] so that |qd_j| <= limit_j
-/// for every joint; returns (s qd, s). Keeps the direction of the law.
-pub fn scale_to_limits(qd: &JointVector, limit: &JointVector) -> (JointVector, f64) {
-    let s = qd
-        .iter()
-        .zip(limit)
-        .filter(|(v, _)| v.abs() > 0.0)
-        .map(|(v, l)| l / v.abs())
-        .fold(1.0_f64, f64::min);
-    (qd.map(|v| v * s), s)
-}
-
 /// The law alone (what the controller runtime is given): depths, eq. 3.21
 /// through both DLS inverses, before any limiting.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -282,15 +273,15 @@ pub fn step(
         rms_px,
         features_used: used,
     } = law(model, gains, inputs)?;
-    let limit = gains.qd_max_rad_s.map(|v| v * gains.velocity_fraction);
-    let (qd_scaled, velocity_scale) = scale_to_limits(&qd_law, &limit);
-    let segment = velocity_command(
+    let Shaped { segment, over } = shape_velocity(
         &inputs.reference,
-        &qd_scaled,
+        &qd_law,
         inputs.dt_s,
+        gains.velocity_fraction,
         &gains.segment_limits,
     )
     .ok_or(IbvsError::NotFinite)?;
+    let velocity_scale = 1.0 / over.max(1.0);
     let (q_target_rad, qd, change_scale, segment_feasible) = (
         segment.q_target_rad,
         segment.qd_target_rad_s,

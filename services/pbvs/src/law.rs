@@ -11,7 +11,8 @@
 //! accepts: the command is a segment from the server's current reference.
 
 use common::robot::{ArmModel, JointVector};
-use common::trajectory::{CommandLimits, JointRef, velocity_command};
+use common::trajectory::{CommandLimits, JointRef};
+use controller::{Shaped, shape_velocity};
 use nalgebra::{Isometry3, Point3, Translation3, Vector6};
 
 use crate::PbvsError;
@@ -198,34 +199,8 @@ pub fn camera_twist(
         .ok_or(PbvsError::NotFinite)
 }
 
-/// RMS of |p - p*| over the pairs present and finite in both, px, with the
-/// number of pairs; `None` for no pair.
-pub fn rms_px(
-    measured_px: &[Option<[f64; 2]>],
-    desired_px: &[Option<[f64; 2]>],
-) -> (Option<f64>, usize) {
-    let (sum, n) = measured_px
-        .iter()
-        .zip(desired_px)
-        .filter_map(|(m, d)| Some(((*m)?, (*d)?)))
-        .filter(|(m, d)| m.iter().chain(d).all(|c| c.is_finite()))
-        .fold((0.0, 0usize), |(sum, n), (m, d)| {
-            (sum + (m[0] - d[0]).powi(2) + (m[1] - d[1]).powi(2), n + 1)
-        });
-    ((n > 0).then(|| (sum / n as f64).sqrt()), n)
-}
-
-/// Scales the whole qd by one factor s in (0, 1] so that |qd_j| <= limit_j
-/// for every joint; returns (s qd, s). Keeps the direction of the law.
-pub fn scale_to_limits(qd: &JointVector, limit: &JointVector) -> (JointVector, f64) {
-    let s = qd
-        .iter()
-        .zip(limit)
-        .filter(|(v, _)| v.abs() > 0.0)
-        .map(|(v, l)| l / v.abs())
-        .fold(1.0_f64, f64::min);
-    (qd.map(|v| v * s), s)
-}
+/// The image error every controller reports (`controller::image_rms_px`).
+pub use controller::image_rms_px as rms_px;
 
 /// Eq. 4.22 on `inputs`: the error (eq. 4.1), D_adaptive at the measured
 /// features (eqs. 4.20/4.21), v_c = -lambda L^-1 D e and qd = J_c^+ v_c (DLS
@@ -296,15 +271,15 @@ pub fn step(
         ));
     }
     let out = law(model, gains, inputs)?;
-    let limit = gains.qd_max_rad_s.map(|v| v * gains.velocity_fraction);
-    let (qd_scaled, velocity_scale) = scale_to_limits(&out.qd_law_rad_s, &limit);
-    let segment = velocity_command(
+    let Shaped { segment, over } = shape_velocity(
         &inputs.reference,
-        &qd_scaled,
+        &out.qd_law_rad_s,
         inputs.dt_s,
+        gains.velocity_fraction,
         &gains.segment_limits,
     )
     .ok_or(PbvsError::NotFinite)?;
+    let velocity_scale = 1.0 / over.max(1.0);
     if !(segment
         .qd_target_rad_s
         .iter()

@@ -47,7 +47,7 @@ pub use interaction::{
 };
 pub use law::{
     Convergence, LawOutput, PbvsGains, PbvsModel, StepInputs, StepOutput, camera_twist, law,
-    rms_px, scale_to_limits, step,
+    rms_px, step,
 };
 
 /// Why a step gives no command.

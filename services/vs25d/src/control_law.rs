@@ -187,7 +187,6 @@ impl ControlLaw for Vs25dLaw {
     fn step(&mut self, input: &LawInput<'_>) -> Result<LawOutcome, LawStop> {
         let camera = &self.model.camera;
         let (mut used, mut current, mut desired) = (Vec::new(), Vec::new(), Vec::new());
-        let mut sum_sq_px = 0.0;
         let pairs = input.frame.measured_px.iter().zip(input.desired_px);
         for (i, (m, d)) in pairs.enumerate() {
             let (Some(m), Some(d)) = (m, d) else { continue };
@@ -197,7 +196,6 @@ impl ControlLaw for Vs25dLaw {
             used.push(i);
             current.push(camera.normalized_from_pixel(*m));
             desired.push(camera.normalized_from_pixel(*d));
-            sum_sq_px += (m[0] - d[0]).powi(2) + (m[1] - d[1]).powi(2);
         }
         let needed = self.min_features();
         if used.len() < needed {
@@ -279,7 +277,8 @@ impl ControlLaw for Vs25dLaw {
         track.memory = Some((out.memory.decomposition, out.memory.reference_parallax));
         self.track = Some(track);
         self.last = Some(out.diagnostics);
-        let rms_px = (sum_sq_px / used.len() as f64).sqrt();
+        let (rms_px, _) = controller::image_rms_px(&input.frame.measured_px, input.desired_px);
+        let rms_px = rms_px.unwrap_or(f64::NAN);
         Ok(LawOutcome::Move {
             qd_rad_s,
             report: StepReport::image_error(rms_px, used.len()),

@@ -56,6 +56,16 @@ enum Step {
     },
 }
 
+/// A stop for a fault the runtime found in the law's step.
+fn fault_with(reason: String, report: StepReport) -> Step {
+    Step::End {
+        state: control_state::STOPPED_FAULT,
+        reason,
+        code: 1,
+        report: Some(report),
+    }
+}
+
 fn end(state: u32, reason: String, code: i32) -> Step {
     Step::End {
         state,
@@ -273,12 +283,7 @@ impl<'s> Runtime<'s> {
                 p.describe(),
                 report.rms_px
             );
-            return Step::End {
-                state: control_state::STOPPED_FAULT,
-                reason: why,
-                code: 1,
-                report: Some(report),
-            };
+            return fault_with(why, report);
         }
         if self.stall.update(report.rms_px, elapsed_s) {
             let why = format!(
@@ -286,12 +291,7 @@ impl<'s> Runtime<'s> {
                 self.stall.since_progress_s(),
                 report.rms_px
             );
-            return Step::End {
-                state: control_state::STOPPED_FAULT,
-                reason: why,
-                code: 1,
-                report: Some(report),
-            };
+            return fault_with(why, report);
         }
         let shaped = shape_velocity(
             &input.reference,
